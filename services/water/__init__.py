@@ -1,0 +1,1 @@
+"""The water field service: `wakefield serve water`."""

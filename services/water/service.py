@@ -1,0 +1,12 @@
+"""`wakefield serve water`: the scenario's water field behind a Zenoh queryable."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from services.common import run_field_service
+from wakefield.config.scenario import LoadedScenario
+
+
+def main(loaded: LoadedScenario, *, zenoh_args: dict[str, Any] | None = None) -> int:
+    return run_field_service("water", loaded, zenoh_args=zenoh_args)

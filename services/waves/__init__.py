@@ -1,0 +1,1 @@
+"""The waves field service: `wakefield serve waves`."""

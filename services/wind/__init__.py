@@ -1,0 +1,1 @@
+"""The wind field service: `wakefield serve wind`."""
