@@ -52,11 +52,13 @@ def encode_arrays(arrays: Mapping[str, Any], meta: Mapping[str, Any] | None = No
     for name, value in arrays.items():
         a = np.asarray(value)
         dt = _wire_dtype(a)
-        a = np.ascontiguousarray(a, dtype=dt)
+        a = np.asarray(a, dtype=dt, order="C")  # keeps 0-d arrays 0-d
         descr.append({"name": str(name), "dtype": dt.str, "shape": list(a.shape)})
         raw = a.tobytes()
         blobs.append(raw + b"\0" * (-len(raw) % 8))
-    header = json.dumps({"meta": dict(meta or {}), "arrays": descr}, allow_nan=False).encode()
+    header = json.dumps(
+        {"meta": dict(meta or {}), "arrays": descr}, allow_nan=False, separators=(",", ":")
+    ).encode()
     if len(header) > MAX_HEADER_BYTES:
         raise ProtocolError(f"header too large: {len(header)} bytes")
     msg = _PREFIX.pack(MAGIC, VERSION, len(header)) + header + b"".join(blobs)
@@ -108,7 +110,9 @@ def decode_arrays(
         size = count * dt.itemsize
         if size > n or off + size > n:
             raise ProtocolError(f"array {name!r}: {size} bytes do not fit the message")
-        arrays[name] = np.frombuffer(mv, dtype=dt, count=count, offset=off).reshape(shape).copy()
+        arrays[name] = (
+            np.frombuffer(mv, dtype=dt, count=count, offset=off).reshape(tuple(shape)).copy()
+        )
         off += size + (-size % 8)
     if off != n:
         raise ProtocolError(f"message has {n - off} trailing bytes")

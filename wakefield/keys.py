@@ -55,6 +55,10 @@ class Keys:
         return f"{self.prefix}/boats/*/state"
 
     @property
+    def all_cmds(self) -> str:
+        return f"{self.prefix}/boats/*/cmd"
+
+    @property
     def all_sensors(self) -> str:
         return f"{self.prefix}/boats/*/sensors/*"
 

@@ -52,7 +52,11 @@ def validate(model: type[M], data: Any, *, file: str | Path, key: str = "") -> M
         return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = tuple(x for x in err["loc"] if not (isinstance(x, str) and x.startswith("function-")))
+        loc = tuple(
+        x
+        for x in err["loc"]
+        if not (isinstance(x, str) and (x.startswith("function-") or x == "[key]"))
+    )
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown key (check the spelling against the documented schema)"
