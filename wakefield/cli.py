@@ -27,6 +27,7 @@ SERVICES = {
 # argparse destinations every ``serve`` subcommand has; the rest go to the service's ``main``.
 _GENERIC = {
     "cmd",
+    "seed",
     "service",
     "scenario",
     "func",
