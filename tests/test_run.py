@@ -24,7 +24,7 @@ duration: {duration}
 physics: {{dt: 0.001, field_rate_hz: 20, output_rate_hz: 10}}
 fields:
   water: [{{type: uniform, velocity: [0.2, 0.1]}}]
-  wind: [{{type: uniform, speed: 3.0, from_deg: 270}}]
+  wind: [{{type: uniform, speed: 3.0, direction_from_deg: 270}}]
   waves: [{{type: regular, height: 0.1, period: 2.0, direction_deg: 0}}]
 boats:
   - id: b1

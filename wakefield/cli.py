@@ -120,7 +120,7 @@ def _cmd_plot(ns: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="wakefield", description=__doc__)
     ap.add_argument("-v", "--verbose", action="count", default=0)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -148,18 +148,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("serve", help="run one service as its own process")
     ssub = p.add_subparsers(dest="service", required=True)
+    args = list(sys.argv[1:] if argv is None else argv)
+    chosen = args[args.index("serve") + 1] if "serve" in args[:-1] else None
     for name, modname in SERVICES.items():
         sp = ssub.add_parser(name, help=f"the {name} service")
         sp.add_argument("scenario")
         sp.add_argument("--seed", type=int, help="override the scenario's seed")
         _add_zenoh_flags(sp)
-        try:
-            mod = importlib.import_module(modname)
-        except ImportError:
-            continue
+        sp.set_defaults(func=_cmd_serve)
+        if name != chosen:
+            continue  # import only the service that runs: the others pull in heavy libraries
+        mod = importlib.import_module(modname)
         if hasattr(mod, "add_arguments"):
             mod.add_arguments(sp)  # service flags: keyword arguments of its main()
-        sp.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser("fields", help="inspect, plot and sample fields")
     fsub = p.add_subparsers(dest="fields_cmd", required=True)
@@ -187,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = build_parser()
+    ap = build_parser(argv)
     ns = ap.parse_args(argv)
     logging.basicConfig(
         level=logging.WARNING - 10 * min(ns.verbose, 2),

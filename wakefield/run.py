@@ -51,6 +51,15 @@ def default_out_dir(name: str) -> Path:
     return Path("runs") / f"{stamp}-{name}"
 
 
+def progress_bar(total: float, name: str, enabled: bool) -> tqdm:
+    """Simulated seconds done, refreshed at most twice a second."""
+    return tqdm(
+        total=total, unit="sim-s", desc=name, disable=not enabled, leave=False, mininterval=0.5,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim-s "
+        "[{elapsed}<{remaining}]",
+    )  # fmt: skip
+
+
 def local_fields(loaded: LoadedScenario) -> dict:
     """Every field kind of the scenario, built in this process."""
     sc = loaded.scenario
@@ -79,7 +88,7 @@ def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> d
     sim = Simulation(loaded, fields)
     acts = {a for s in sim.states().values() for a in s.actuators}
     rec = RunRecorder(out, loaded, actuator_names=acts, mode="inproc")
-    bar = tqdm(total=sc.duration, unit="sim-s", disable=not progress, desc=sc.name, leave=False)
+    bar = progress_bar(sc.duration, sc.name, progress)
     status, error = "ok", None
 
     def on_output(t, states):
@@ -94,8 +103,7 @@ def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> d
         while sim.t < sc.duration - 1e-9:
             sim.advance(sim.n_field, on_output=on_output, on_events=on_events)
             sim.world.pop_sensor_readings()
-            bar.n = round(sim.t, 3)
-            bar.refresh()
+            bar.update(round(sim.t - bar.n, 6))
         on_output(sim.t, sim.states())
     except KeyboardInterrupt:
         status, error = "stopped", "interrupted"
@@ -236,8 +244,7 @@ def run_services(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
             sub = session.declare_subscriber(keys.clock, on_clock)
             physics = Child("physics", physics_argv, env, log_dir)
             children.append(physics)
-            bar = tqdm(total=sc.duration, unit="sim-s", desc=sc.name, disable=not opts.progress,
-                       leave=False)  # fmt: skip
+            bar = progress_bar(sc.duration, sc.name, opts.progress)
             while True:
                 code = physics.poll()
                 for c in children:
@@ -246,8 +253,7 @@ def run_services(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
                             f"service '{c.name}' exited with code {c.poll()} during the run "
                             f"(log {c.log_path}):\n{c.tail()}"
                         )
-                bar.n = round(min(clock["t"], sc.duration), 3)
-                bar.refresh()
+                bar.update(round(min(clock["t"], sc.duration) - bar.n, 6))
                 if code is not None:
                     break
                 time.sleep(0.05)
