@@ -1,0 +1,153 @@
+"""Points per second of batched wind queries, in-process and over Zenoh.
+
+    python benchmarks/bench_wind.py [--repeat 3] [--no-zenoh] [--sizes 1,100,10000,100000]
+
+Fields: a boundary-layer profile plus frozen Kaimal gusts (analytic), a CFD field on a regular
+grid (trilinear) and one on scattered points (Delaunay), each with far-field fallback.  The
+Zenoh figures start ``python -m wakefield serve wind SCENARIO.yaml`` as a child process listening
+on a loopback port and query it through ``RemoteField`` (the wire cost: encode, Zenoh, decode).
+Kept short by default: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from wakefield.fields.registry import BuildContext, build_field  # noqa: E402
+from wakefield.fields.wind import write_paraview_csv, write_vtu  # noqa: E402
+
+REF = {"reference_speed": 8.0, "reference_direction_from_deg": 270.0}
+
+
+def _make_data(tmp: Path) -> dict[str, list[dict]]:
+    x, y, z = np.meshgrid(
+        np.linspace(-150, 150, 61), np.linspace(-100, 100, 41), np.linspace(0, 40, 21)
+    )
+    grid = np.column_stack([x.ravel(), y.ravel(), z.ravel()])  # 52 521 points
+    u = np.column_stack([8 + 0.01 * grid[:, 1], 0.02 * grid[:, 0], 0.001 * grid[:, 2]])
+    write_vtu(tmp / "grid.vtu", grid, u)
+    scat = np.random.default_rng(1).uniform([-150, -100, 0], [150, 100, 40], (20_000, 3))
+    us = np.column_stack([8 + 0.01 * scat[:, 1], 0.02 * scat[:, 0], 0.001 * scat[:, 2]])
+    write_paraview_csv(tmp / "scattered.csv", scat, us)
+    return {
+        "profile+gusts": [
+            {"type": "profile", "speed": 8.0, "direction_from_deg": 250.0},
+            {"type": "gusts", "mean_speed": 8.0, "turbulence_intensity": 0.12, "frozen": True},
+        ],
+        "cfd grid 52k (trilinear)": [{"type": "vtu", "path": "grid.vtu", "speed": 10.0, **REF}],
+        "cfd scattered 20k (Delaunay)": [
+            {"type": "paraview_csv", "path": "scattered.csv", "speed": 10.0, **REF}
+        ],
+    }
+
+
+def _queries(n: int) -> np.ndarray:
+    return np.random.default_rng(n).uniform([-200, -120, 0], [200, 120, 40], (n, 3))
+
+
+def _rate(sample, n: int, repeat: int) -> float:
+    pts = _queries(n)
+    sample(pts, 0.5)  # warm-up (lazy set-up, connections)
+    best = np.inf
+    for r in range(repeat):
+        t0 = time.perf_counter()
+        sample(pts, 1.0 + 0.1 * r)
+        best = min(best, time.perf_counter() - t0)
+    return n / best
+
+
+def _print_row(name: str, sizes: list[int], rates: list[float]) -> None:
+    cells = "".join(f"{r:>14,.0f}" for r in rates)
+    print(f"{name:<44}{cells}")
+
+
+def _header(title: str, sizes: list[int]) -> None:
+    print(f"\n{title} (points/s, best of the repeats)")
+    print(f"{'field':<44}" + "".join(f"{'N=' + format(n, ','):>14}" for n in sizes))
+
+
+def _bench_zenoh(tmp: Path, specs: list[dict], sizes: list[int], repeat: int, name: str) -> None:
+    from wakefield.keys import Keys
+    from wakefield.run import free_port
+    from wakefield.transport import RemoteField, open_session, zenoh_config
+
+    scen = tmp / f"scen_{abs(hash(name))}.yaml"
+    scen.write_text(
+        yaml.safe_dump({"name": "bench-wind", "world": "benchwind", "fields": {"wind": specs}})
+    )
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    env = {**os.environ, "WAKEFIELD_ZENOH_LISTEN": ep, "PYTHONPATH": str(REPO)}
+    env.pop("WAKEFIELD_ZENOH_CONNECT", None)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wakefield", "serve", "wind", str(scen)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        keys = Keys("benchwind")
+        with open_session(zenoh_config(connect=[ep])) as session:
+            deadline = time.monotonic() + 60
+            while not list(session.liveliness().get(keys.alive("wind"), timeout=1.0)):
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    print(f"{name}: the wind service did not start")
+                    return
+                time.sleep(0.2)
+            remote = RemoteField(session, "wind", keys=keys, timeout=30)
+            for _ in range(50):  # the queryable may reach us a moment after the token
+                try:
+                    remote.info()
+                    break
+                except Exception:
+                    time.sleep(0.1)
+            _print_row(name, sizes, [_rate(remote.sample, n, repeat) for n in sizes])
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--sizes", default="1,100,10000,100000")
+    ap.add_argument("--no-zenoh", action="store_true")
+    ns = ap.parse_args()
+    sizes = [int(s) for s in ns.sizes.split(",")]
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        cases = _make_data(tmp)
+        ctx = BuildContext(base_dir=tmp, seed=1, source_file="bench", key_prefix="fields.wind")
+        _header("in-process", sizes)
+        for name, specs in cases.items():
+            t0 = time.perf_counter()
+            field = build_field("wind", specs, ctx)
+            setup = time.perf_counter() - t0
+            _print_row(
+                f"{name} [build {setup:.2f} s]",
+                sizes,
+                [_rate(field.sample, n, ns.repeat) for n in sizes],
+            )
+        if not ns.no_zenoh:
+            _header("over Zenoh (wakefield serve wind, loopback TCP)", sizes)
+            for name, specs in cases.items():
+                _bench_zenoh(tmp, specs, sizes, ns.repeat, name)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

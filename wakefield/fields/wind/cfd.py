@@ -1,0 +1,340 @@
+"""A wind field from CFD snapshots: placed, scaled and rotated into the world, interpolated in
+space and time, with a far-field fallback outside the CFD domain.
+
+Placement: a point p_c of the CFD frame sits at ``origin + R(theta) * length_unit * p_c`` in the
+world, R a counter-clockwise rotation about z by theta = ``rotation_deg`` (plus the direction
+change below when ``rotate_with_domain``).
+
+Re-use of one run for another wind: the CFD was run with inflow ``reference_speed`` from compass
+bearing ``reference_direction_from_deg`` (given in the world frame, after placement).  The
+scenario wind (``speed``, ``direction_from_deg``) is obtained by
+
+* scaling every velocity by ``speed / reference_speed`` -- exact for the normalised flow only if
+  it is independent of the Reynolds number, a good approximation for bluff bodies with sharp
+  edges (bridge decks, pillars, buildings), poor for rounded bodies and for thermal effects;
+* rotating the velocity vectors about the vertical by the change of direction, together with the
+  CFD domain (``rotate_with_domain: true``, the default): this moves the obstacles the CFD saw,
+  so it is only right for the CFD's own direction unless the geometry is symmetric under that
+  rotation.  With ``rotate_with_domain: false`` only the vectors turn (the wakes stay where the
+  CFD put them), a cruder approximation for small direction changes.
+
+Interpolation: trilinear (``scipy.interpolate.RegularGridInterpolator``) when the points form a
+regular grid, else piecewise linear on a Delaunay tetrahedralisation (``scipy.spatial.Delaunay``,
+built once and reused for every component and time); a single horizontal slice is triangulated
+in (x, y) and used at every height.  (A 1e-7 joggle of the points keeps grid-like point sets
+from making the tetrahedralisation degenerate; the weights use the true positions, and the data
+points themselves return their values.)  Linear in time between snapshots; before the first
+and after the last the nearest snapshot holds (``time_mode: hold``) or the series repeats
+(``loop``).
+Outside the convex hull (or grid box) the far-field wind is returned with ``inside = False``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+from scipy.spatial import Delaunay, QhullError, cKDTree
+
+from wakefield.errors import DataError
+from wakefield.fields.base import Field, FieldInfo, check_points
+from wakefield.fields.wind.readers import VelocityData
+
+__all__ = ["CfdWind", "regular_grid"]
+
+
+def _rot(theta_deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _apply(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``M @ x_i`` for every row of ``x`` (einsum: faster than ``x @ M.T`` for (N, 3) x 3x3)."""
+    return np.einsum("ij,nj->ni", M, x)
+
+
+def _axis_values(x: np.ndarray, tol: float) -> np.ndarray:
+    xs = np.sort(x)
+    keep = np.concatenate([[True], np.diff(xs) > tol])
+    return xs[keep]
+
+
+def regular_grid(points: np.ndarray) -> tuple[list[np.ndarray], np.ndarray] | None:
+    """If ``points`` are the nodes of a full rectilinear grid, return its axes and, for every
+    point, its flat index into the (nx, ny, nz) grid; else None."""
+    ext = float(np.ptp(points, axis=0).max()) or 1.0
+    tol = 1e-9 * ext
+    axes = [_axis_values(points[:, k], tol) for k in range(3)]
+    shape = tuple(a.size for a in axes)
+    if math.prod(shape) != points.shape[0] or min(shape) < 2:
+        return None
+    idx = []
+    for k in range(3):
+        i = np.clip(np.searchsorted(axes[k], points[:, k] - tol), 0, shape[k] - 1)
+        if np.any(np.abs(axes[k][i] - points[:, k]) > tol):
+            return None
+        idx.append(i)
+    flat = np.ravel_multi_index(idx, shape)
+    if np.unique(flat).size != flat.size:
+        return None
+    return axes, flat
+
+
+def _barycentric_transforms(
+    points: np.ndarray, simplices: np.ndarray, rel_tol: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per simplex, ``T[:, :d]`` = inverse of the edge matrix and ``T[:, d]`` = the last vertex
+    (the layout of ``scipy.spatial.Delaunay.transform``); NaN where the simplex is flat, that is
+    where |det| <= rel_tol * (longest edge)^d.  Also returns the mask of good simplices."""
+    V = points[simplices]  # (S, d+1, d)
+    d = V.shape[2]
+    A = np.swapaxes(V[:, :d, :] - V[:, d:, :], 1, 2)  # columns v_j - v_d
+    det = np.linalg.det(A)
+    edge = np.linalg.norm(A, axis=1).max(axis=1)
+    good = np.abs(det) > rel_tol * edge**d
+    good &= np.isfinite(det)
+    T = np.full((V.shape[0], d + 1, d), np.nan)
+    T[good, :d, :] = np.linalg.inv(A[good])
+    T[:, d, :] = V[:, d, :]
+    return T, good
+
+
+def _find_simplex_sorted(tri: Delaunay, q: np.ndarray) -> np.ndarray:
+    """``tri.find_simplex`` with the queries visited in spatial order: scipy walks from the
+    previous point's simplex, so neighbouring queries make short walks (10x faster for 1e5
+    scattered points)."""
+    n = q.shape[0]
+    if n < 64:
+        return tri.find_simplex(q)
+    k = int(np.clip(round(n ** (1.0 / q.shape[1])), 2, 64))
+    lo = q.min(axis=0)
+    span = np.ptp(q, axis=0) + 1e-300
+    cell = np.minimum(((q - lo) / span * k).astype(np.int64), k - 1)
+    order = np.lexsort(cell.T[::-1])
+    out = np.empty(n, dtype=np.int64)
+    out[order] = tri.find_simplex(q[order])
+    return out
+
+
+class CfdWind:
+    """Wind from CFD snapshots (see the module docstring for every approximation)."""
+
+    kind = "wind"
+
+    def __init__(
+        self,
+        data: VelocityData,
+        *,
+        reference_speed: float,
+        reference_direction_from_deg: float,
+        speed: float | None = None,
+        direction_from_deg: float | None = None,
+        origin: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        rotation_deg: float = 0.0,
+        length_unit: float = 1.0,
+        rotate_with_domain: bool = True,
+        far_field: Field | None = None,
+        start_time: float = 0.0,
+        time_mode: str = "hold",
+        interpolation: str = "auto",
+    ) -> None:
+        self.data = data
+        self.reference_speed = float(reference_speed)
+        self.reference_direction_from_deg = float(reference_direction_from_deg)
+        self.speed = float(self.reference_speed if speed is None else speed)
+        self.direction_from_deg = float(
+            self.reference_direction_from_deg if direction_from_deg is None else direction_from_deg
+        )
+        self.origin = np.asarray(origin, dtype=np.float64)
+        self.length_unit = float(length_unit)
+        self.start_time = float(start_time)
+        self.time_mode = time_mode
+        self.far_field = far_field
+        # compass bearings grow clockwise, rotations counter-clockwise: a wind turned by +d deg
+        # of bearing is the field rotated by -d deg about z
+        turn = -(self.direction_from_deg - self.reference_direction_from_deg)
+        self.velocity_rotation_deg = float(rotation_deg) + turn
+        self.geometry_rotation_deg = float(rotation_deg) + (turn if rotate_with_domain else 0.0)
+        self.rotate_with_domain = rotate_with_domain
+        self._Rv = _rot(self.velocity_rotation_deg) * (self.speed / self.reference_speed)
+        self._Rg_inv = _rot(-self.geometry_rotation_deg) / self.length_unit
+        self._Rg = _rot(self.geometry_rotation_deg) * self.length_unit
+        self.times = np.asarray(data.times, dtype=np.float64) - data.times[0] + self.start_time
+        pts = data.points
+        self._values = data.values  # (T, M, 3), CFD frame
+        self.method = interpolation
+        self._grid = None
+        self._tri = None
+        self._planar_z: float | None = None
+        if interpolation in ("auto", "grid"):
+            g = regular_grid(pts)
+            if g is not None:
+                axes, flat = g
+                shape = tuple(a.size for a in axes)
+                gv = np.empty((self._values.shape[0], math.prod(shape), 3))
+                gv[:, flat] = self._values
+                self._grid = (axes, gv.reshape((-1, *shape, 3)))
+                self._grid_tol = 1e-9 * (float(np.ptp(pts, axis=0).max()) or 1.0)
+                self.method = "grid"
+            elif interpolation == "grid":
+                raise DataError(data.source, "points", "a full rectilinear grid of points")
+        if self._grid is None:
+            ext = np.ptp(pts, axis=0)
+            scale = max(float(ext.max()), 1e-300)
+            flat_z = ext[2] <= 1e-9 * scale
+            dims = 2 if flat_z else 3
+            # A tiny deterministic joggle (1e-7 of the extent) keeps the tetrahedralisation of
+            # grid-like (cospherical) cell centres non-degenerate, so that the point location
+            # walk stays fast; queries within 1e-9 of the extent of a data point take that
+            # point's value exactly (cKDTree), so the file's own points return its values.
+            jog = np.random.default_rng(20240501).uniform(-1.0, 1.0, (pts.shape[0], dims))
+            try:
+                self._tri = Delaunay(pts[:, :dims] + 1e-7 * scale * jog)
+            except (QhullError, ValueError) as exc:
+                raise DataError(
+                    data.source,
+                    "points",
+                    "points spanning a volume or a horizontal plane (not all on a line or a"
+                    f" tilted plane): {str(exc).splitlines()[0]}",
+                ) from None
+            if flat_z:
+                self._planar_z = float(pts[0, 2])
+            # barycentric transforms (scipy's layout) of the joggled simplices, for the point
+            # location walk, and of the same simplices at the true points, for the weights
+            # (exact for a linear field); slivers that are flat at the true points keep the
+            # joggled weights.
+            tj, _ = _barycentric_transforms(self._tri.points, self._tri.simplices, 0.0)
+            if getattr(self._tri, "_transform", "absent") is None:
+                self._tri._transform = tj  # numpy's batched inverse: much faster than scipy's
+            to, good = _barycentric_transforms(pts[:, :dims], self._tri.simplices, 1e-9)
+            to[~good] = tj[~good]
+            self._weights_T = to
+            self._kd = cKDTree(pts[:, :dims])
+            self._snap = 1e-9 * scale
+            self.method = "delaunay"
+        world = pts @ self._Rg.T + self.origin
+        self.bounds = [world.min(axis=0).tolist(), world.max(axis=0).tolist()]
+        self._sha: str | None = None
+
+    # -- time ------------------------------------------------------------------------------
+
+    def _time_weights(self, t: float) -> tuple[int, int, float]:
+        ts = self.times
+        if ts.size == 1:
+            return 0, 0, 0.0
+        if self.time_mode == "loop":
+            # the series repeats with period span + one mean step (last -> first is a step too)
+            period = ts[-1] - ts[0] + (ts[-1] - ts[0]) / (ts.size - 1)
+            t = ts[0] + (t - ts[0]) % period
+            if t > ts[-1]:
+                w = (t - ts[-1]) / (period - (ts[-1] - ts[0]))
+                return ts.size - 1, 0, float(w)
+        if t <= ts[0]:
+            return 0, 0, 0.0
+        if t >= ts[-1]:
+            return ts.size - 1, ts.size - 1, 0.0
+        i = int(np.searchsorted(ts, t, side="right") - 1)
+        return i, i + 1, float((t - ts[i]) / (ts[i + 1] - ts[i]))
+
+    # -- sampling --------------------------------------------------------------------------
+
+    def cfd_coordinates(self, points: np.ndarray) -> np.ndarray:
+        """World points in the CFD's own frame and units."""
+        return _apply(self._Rg_inv, check_points(points) - self.origin)
+
+    def _interp_cfd(self, pc: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        i, j, w = self._time_weights(t)
+        n = pc.shape[0]
+        out = np.zeros((n, 3))
+        if self._grid is not None:
+            axes, gv = self._grid
+            lo = np.array([a[0] for a in axes])
+            hi = np.array([a[-1] for a in axes])
+            tol = self._grid_tol  # points a rounding error outside the grid are on its face
+            inside = np.all((pc >= lo - tol) & (pc <= hi + tol), axis=1)
+            pc = np.clip(pc, lo, hi)
+            vals = gv[i] if w == 0.0 else (1.0 - w) * gv[i] + w * gv[j]
+            if inside.any():
+                rgi = RegularGridInterpolator(axes, vals, method="linear", bounds_error=False)
+                out[inside] = rgi(pc[inside])
+            return out, inside
+        assert self._tri is not None
+        q = pc[:, :2] if self._planar_z is not None else pc
+        simplex = _find_simplex_sorted(self._tri, q)
+        inside = simplex >= 0
+        s = simplex[inside]
+        if s.size:
+            d = q.shape[1]
+            T = self._weights_T[s]
+            b = np.einsum("nij,nj->ni", T[:, :d, :], q[inside] - T[:, d, :])
+            bary = np.column_stack([b, 1.0 - b.sum(axis=1)])
+            verts = self._tri.simplices[s]
+            vi = np.einsum("nk,nkc->nc", bary, self._values[i][verts])
+            if w != 0.0:
+                vj = np.einsum("nk,nkc->nc", bary, self._values[j][verts])
+                vi = (1.0 - w) * vi + w * vj
+            out[inside] = vi
+        _, hit = self._kd.query(q, distance_upper_bound=self._snap)
+        on = hit < self._values.shape[1]
+        if on.any():
+            h = hit[on]
+            out[on] = (
+                self._values[i][h]
+                if w == 0.0
+                else ((1.0 - w) * self._values[i][h] + w * self._values[j][h])
+            )
+            inside = inside | on
+        return out, inside
+
+    def sample(self, points: np.ndarray, t: float) -> dict[str, np.ndarray]:
+        p = check_points(points)
+        pc = _apply(self._Rg_inv, p - self.origin)
+        vc, inside = self._interp_cfd(pc, float(t))
+        vel = _apply(self._Rv, vc)
+        if not inside.all():
+            out = ~inside
+            if self.far_field is not None:
+                vel[out] = self.far_field.sample(p[out], t)["velocity"]
+            else:
+                vel[out] = 0.0
+        return {"velocity": vel, "inside": inside}
+
+    def _source_sha(self) -> str | None:
+        if self._sha is None and self.data.files:
+            self._sha = self.data.sha256()
+        return self._sha
+
+    def info(self) -> FieldInfo:
+        far = self.far_field.info().to_dict() if self.far_field is not None else None
+        return FieldInfo(
+            kind="wind",
+            description=(
+                f"{self.data.format} wind field ({self.data.points.shape[0]} points,"
+                f" {self.times.size} times) scaled to {self.speed:g} m/s from"
+                f" {self.direction_from_deg:g} deg"
+            ),
+            bounds=self.bounds,
+            time_range=[float(self.times[0]), float(self.times[-1])],
+            units={"velocity": "m/s"},
+            source=self.data.source,
+            source_sha256=self._source_sha(),
+            extra={
+                "type": self.data.format,
+                "n_points": int(self.data.points.shape[0]),
+                "cfd_times": [float(x) for x in self.data.times],
+                "interpolation": self.method,
+                "reference_speed": self.reference_speed,
+                "reference_direction_from_deg": self.reference_direction_from_deg,
+                "speed": self.speed,
+                "direction_from_deg": self.direction_from_deg,
+                "origin": self.origin.tolist(),
+                "geometry_rotation_deg": self.geometry_rotation_deg,
+                "velocity_rotation_deg": self.velocity_rotation_deg,
+                "rotate_with_domain": self.rotate_with_domain,
+                "length_unit": self.length_unit,
+                "time_mode": self.time_mode,
+                "far_field": far,
+                **self.data.extra,
+            },
+        )
