@@ -19,6 +19,8 @@ _HDF_SUFFIXES = {".hdf", ".h5", ".hdf5"}
 
 def _kind_of_file(path: Path) -> str:
     """Water for HEC-RAS HDF5 files, wind for OpenFOAM cases, ParaView CSV and VTK/VTU files."""
+    if any(c in str(path) for c in "*?["):
+        return "wind"  # a glob of per-time-step CSV/VTU files
     if not path.exists():
         raise DataError(str(path), "", "an existing file or OpenFOAM case folder")
     if path.suffix.lower() in _HDF_SUFFIXES:

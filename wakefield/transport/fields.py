@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import threading
+import time
 from typing import Any
 
 import numpy as np
@@ -147,6 +148,18 @@ class RemoteField:
                 " does not match the query"
             )
         return arrays
+
+    def wait_ready(self, timeout: float = 10.0) -> FieldInfo:
+        """Poll ``info`` until the queryable answers (a new declaration takes a moment to
+        reach this session), or raise ``ServiceError``."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                return self.info()
+            except ServiceError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
 
     def info(self) -> FieldInfo:
         if self._info is None:
