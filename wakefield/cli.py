@@ -91,10 +91,13 @@ def _cmd_fields(ns: argparse.Namespace) -> int:
     from wakefield.fields import tools
 
     if ns.fields_cmd == "inspect":
-        print(tools.format_description(tools.describe_path(Path(ns.path))))
+        extra = {"results_file": ns.results} if ns.results else {}
+        print(tools.format_description(tools.describe_path(Path(ns.path), **extra)))
         return 0
     if ns.fields_cmd == "plot":
-        out = tools.plot_path(Path(ns.path), Path(ns.out), time_s=ns.time, z=ns.z)
+        out = tools.plot_path(
+            Path(ns.path), Path(ns.out), time_s=ns.time, z=ns.z, area=ns.area, results=ns.results
+        )
         print(f"wrote {out}")
         return 0
     if ns.fields_cmd == "sample":
@@ -166,11 +169,14 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     fsub = p.add_subparsers(dest="fields_cmd", required=True)
     fp = fsub.add_parser("inspect", help="what a HEC-RAS, OpenFOAM, CSV or VTU file holds")
     fp.add_argument("path")
+    fp.add_argument("--results", help="HEC-RAS results file, when apart from the geometry")
     fp = fsub.add_parser("plot", help="PNG map of a field file")
     fp.add_argument("path")
     fp.add_argument("--out", required=True)
     fp.add_argument("--time", type=float, help="time in the file's own seconds")
     fp.add_argument("--z", type=float, help="height of the slice (wind)")
+    fp.add_argument("--area", help="HEC-RAS 2D flow area (default: all)")
+    fp.add_argument("--results", help="HEC-RAS results file, when apart from the geometry")
     fp = fsub.add_parser("sample", help="time series of a scenario's field at one point (CSV)")
     fp.add_argument("scenario")
     fp.add_argument("--field", required=True, choices=["water", "wind", "waves"])
@@ -202,3 +208,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("wakefield: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0

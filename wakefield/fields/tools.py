@@ -28,10 +28,10 @@ def _kind_of_file(path: Path) -> str:
     return "wind"
 
 
-def describe_path(path: Path) -> dict[str, Any]:
+def describe_path(path: Path, **kw: Any) -> dict[str, Any]:
     kind = _kind_of_file(path)
     module = importlib.import_module(f"wakefield.fields.{kind}")
-    return {"kind": kind, **module.describe_file(path)}
+    return {"kind": kind, **module.describe_file(path, **kw)}
 
 
 def format_description(d: dict[str, Any]) -> str:
@@ -39,12 +39,18 @@ def format_description(d: dict[str, Any]) -> str:
 
 
 def plot_path(
-    path: Path, out: Path, *, time_s: float | None = None, z: float | None = None
+    path: Path,
+    out: Path,
+    *,
+    time_s: float | None = None,
+    z: float | None = None,
+    area: str | None = None,
+    results: str | None = None,
 ) -> Path:
     kind = _kind_of_file(path)
     module = importlib.import_module(f"wakefield.fields.{kind}")
     if kind == "water":
-        return Path(module.plot_file(path, out, time_s=time_s))
+        return Path(module.plot_file(path, out, time_s=time_s, area=area, results_file=results))
     return Path(module.plot_file(path, out, time_s=time_s, z=z))
 
 
