@@ -39,6 +39,21 @@ _GENERIC = {
 }
 
 
+# Subcommands whose flags and work live in their own packages (imported only when chosen).
+TOOLS = {
+    "calibrate": (
+        "wakefield.calibration.cli",
+        "fit a boat to measured trials (docs/calibration.md)",
+    ),
+    "experiment": ("wakefield.experiments.cli", "reproduce a seed-paper experiment"),
+    "bench-gnc": ("wakefield.bench.cli", "rank controllers on tasks and disturbance levels"),
+}
+
+
+def _cmd_tool(ns: argparse.Namespace) -> int:
+    return int(importlib.import_module(TOOLS[ns.cmd][0]).main(ns) or 0)
+
+
 def _zenoh_args(ns: argparse.Namespace) -> dict:
     out: dict = {}
     if getattr(ns, "zenoh_config", None):
@@ -186,6 +201,12 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     fp.add_argument("--t0", type=float, default=0.0)
     fp.add_argument("--out", required=True)
     p.set_defaults(func=_cmd_fields)
+
+    for name, (modname, help_text) in TOOLS.items():
+        tp = sub.add_parser(name, help=help_text)
+        tp.set_defaults(func=_cmd_tool)
+        if args[:1] == [name]:
+            importlib.import_module(modname).add_arguments(tp)
 
     p = sub.add_parser("plot", help="(re)draw the report PNGs of a run folder")
     p.add_argument("run_dir")
