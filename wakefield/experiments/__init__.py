@@ -1,0 +1,1 @@
+"""Experiments that run the physics engine: the sail polar (``polar``)."""
