@@ -1,0 +1,130 @@
+"""Still water: rest, draft, heave and roll natural periods and free decay of the box test hull."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from services.physics.engine import PhysicsWorld
+from wakefield.config.boat import load_boat
+from wakefield.config.scenario import PhysicsConfig, StartPose
+from wakefield.models.sensors import SensorsConfig
+
+BOATS = Path(__file__).resolve().parents[1] / "boats"
+RHO, G = 1000.0, 9.81
+
+
+def _boat(name: str, **hydro):
+    b = load_boat(BOATS / f"{name}.yaml")
+    b = b.model_copy(update={"sensors": SensorsConfig()})
+    if hydro:
+        b = b.model_copy(update={"hydrodynamics": b.hydrodynamics.model_copy(update=hydro)})
+    return b
+
+
+def _period_and_peaks(t: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray]:
+    """Mean period from upward zero crossings (linear interpolation) and the positive peaks."""
+    up = np.where((x[:-1] < 0) & (x[1:] >= 0))[0]
+    tc = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])
+    peaks = np.array([x[a:b].max() for a, b in zip(up[:-1], up[1:], strict=True)])
+    return float(np.mean(np.diff(tc))), peaks
+
+
+@pytest.mark.parametrize(
+    ("names", "dt"),
+    [
+        # the issue's case: the default 1 ms step, 60 s
+        (["differential"], 0.001),
+        # the other boats at 10 ms: at rest the state is an exact equilibrium of the model, so
+        # the drift is round-off whatever the step (and 10x cheaper to run)
+        (["airboat", "rudder", "sailboat"], 0.01),
+    ],
+)
+def test_boats_at_rest_stay_put(names: list[str], dt: float) -> None:
+    """60 s, no inputs, calm: every boat drifts less than 1 mm (issue bound)."""
+    with PhysicsWorld(PhysicsConfig(dt=dt)) as w:
+        for i, n in enumerate(names):
+            w.add_boat(n, _boat(n), StartPose(x=10.0 * i, yaw_deg=30.0 * i + 10.0))
+        p0 = {n: w.state(n).position.copy() for n in names}
+        w.step(round(60.0 / dt))
+        for n in names:
+            drift = np.linalg.norm(w.state(n).position - p0[n])
+            assert drift < 1e-3, f"{n} drifted {drift:.3g} m"
+
+
+def _box_free_decay(dof: str, steps: int, dt: float = 0.001, **hydro):
+    boat = _boat("box_test", **hydro)
+    with PhysicsWorld(PhysicsConfig(dt=dt)) as w:
+        w.add_boat("box", boat, StartPose())
+        m = w.model("box")
+        import pybullet as p
+
+        body = w._boats["box"].body  # displace the body from its equilibrium
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=w._c)
+        if dof == "heave":
+            p.resetBasePositionAndOrientation(
+                body, [pos[0], pos[1], pos[2] + 0.01], orn, physicsClientId=w._c
+            )
+        else:
+            q = p.getQuaternionFromEuler([math.radians(2.0), 0.0, 0.0])
+            p.resetBasePositionAndOrientation(body, pos, q, physicsClientId=w._c)
+        t, x = [], []
+        for _ in range(steps):
+            w.step(1)
+            s = w.state("box")
+            t.append(s.t)
+            x.append(s.position[2] + m.r_g[2] if dof == "heave" else s.rpy[0])
+    return m, np.array(t), np.array(x)
+
+
+def test_box_heave_period_and_decay() -> None:
+    m, t, z = _box_free_decay("heave", 3500)
+    L, B = 1.0, 0.5
+    A33 = m.hydro.M_A[2, 2]
+    k = RHO * G * L * B
+    T_n = 2 * math.pi * math.sqrt((m.mass + A33) / k)  # T = 2 pi sqrt((m + A33)/(rho g Awp))
+    period, peaks = _period_and_peaks(t, z - m.equilibrium[0])
+    # the element model is exact for a wall-sided box: 2 % covers the crossing-time estimate
+    # and the damping shift 1/sqrt(1 - zeta^2) - 1 = 0.1 % (issue: 5 %)
+    assert period == pytest.approx(T_n, rel=0.02)
+    zeta = m.hydro.D_l[2, 2] / (2 * math.sqrt(k * (m.mass + A33)))
+    decrement = math.exp(-2 * math.pi * zeta / math.sqrt(1 - zeta**2))
+    ratios = peaks[1:] / peaks[:-1]
+    assert np.all(ratios < 1)  # free decay: every peak smaller than the last
+    # linear damping: log decrement exp(-2 pi zeta / sqrt(1 - zeta^2)) = 0.73 per cycle
+    assert np.mean(ratios) == pytest.approx(decrement, abs=0.02)
+
+
+def test_box_roll_period_and_decay() -> None:
+    m, t, phi = _box_free_decay("roll", 4500)
+    B, T, KG = 0.5, 0.1, 0.1
+    GM = B**2 / (12 * T) + T / 2 - KG  # wall-sided box: BM + KB - KG = 0.1583 m
+    V = m.mass / RHO
+    I44 = m.inertia[0] + m.hydro.M_A[3, 3]
+    T_n = 2 * math.pi * math.sqrt(I44 / (RHO * G * V * GM))
+    period, peaks = _period_and_peaks(t, phi)
+    # exact hydrostatics for a box up to the tan^2 term (0.1 % at 2 deg): 2 % (issue: 5 %)
+    assert period == pytest.approx(T_n, rel=0.02)
+    assert np.all(peaks[1:] < peaks[:-1])
+    zeta = m.hydro.D_l[3, 3] / (2 * math.sqrt(RHO * G * V * GM * I44))
+    decrement = math.exp(-2 * math.pi * zeta / math.sqrt(1 - zeta**2))
+    assert np.mean(peaks[1:] / peaks[:-1]) == pytest.approx(decrement, abs=0.03)
+
+
+def test_large_added_mass_is_stable() -> None:
+    """A33 = 20 m: explicit acceleration feedback would diverge; the mass transformation gives
+    the analytic period at 1 ms and at 10 ms."""
+    for dt, steps in ((0.001, 6500), (0.01, 650)):
+        m, t, z = _box_free_decay(
+            "heave", steps, dt=dt, added_mass=(2.5, 10.0, 1000.0, 0.4, 1.0, 1.0),
+            linear_damping=(5.0, 10.0, 0.0, 1.37, 5.0, 2.0),
+        )  # fmt: skip
+        T_n = 2 * math.pi * math.sqrt((50.0 + 1000.0) / (RHO * G * 0.5))
+        period, peaks = _period_and_peaks(t, z - m.equilibrium[0])
+        # undamped: period within 1 % (semi-implicit Euler: phase error (w dt)^2/24 << 1 %),
+        # amplitude kept within 2 % over two cycles (symplectic integrator, no blow-up)
+        assert period == pytest.approx(T_n, rel=0.01)
+        assert peaks.max() < 0.0102 and peaks.min() > 0.0098
