@@ -30,6 +30,7 @@ from wakefield.state import BoatState
 from wakefield.transport import RemoteField, open_session, zenoh_config
 
 log = logging.getLogger("wakefield.physics")
+_BLOCK = zenoh.CongestionControl.BLOCK
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -100,12 +101,24 @@ class PhysicsService:
         self.event_pubs: dict[str, zenoh.Publisher] = {}
         for b in mine:
             self._declare_boat(b.id)
-        self.clock_pub = session.declare_publisher(self.keys.clock) if self.master else None
+        # the clock and the events must not be dropped under congestion (followers and
+        # recorders depend on every one); states may be (the next one supersedes them)
+        self.clock_pub = (
+            session.declare_publisher(self.keys.clock, congestion_control=_BLOCK)
+            if self.master
+            else None
+        )
         self.master_t = 0.0
         self.master_seen = threading.Event()
         self.decls: list[Any] = [session.declare_subscriber(self.keys.all_cmds, self._on_cmd)]
         if not self.master:
             self.decls.append(session.declare_subscriber(self.keys.clock, self._on_clock))
+            # if the master goes away (it finished, or died), stop waiting for its clock
+            self.decls.append(
+                session.liveliness().declare_subscriber(
+                    self.keys.alive("physics-0"), self._on_master_token
+                )
+            )
         suffix = "" if shard[1] == 1 else f"/{shard[0]}"
         for op in CONTROL_OPS:
             self.decls.append(
@@ -116,7 +129,9 @@ class PhysicsService:
 
     def _declare_boat(self, boat_id: str) -> None:
         self.pubs[boat_id] = self.session.declare_publisher(self.keys.boat_state(boat_id))
-        self.event_pubs[boat_id] = self.session.declare_publisher(self.keys.boat_events(boat_id))
+        self.event_pubs[boat_id] = self.session.declare_publisher(
+            self.keys.boat_events(boat_id), congestion_control=_BLOCK
+        )
 
     # -- Zenoh callbacks (zenoh threads): only enqueue ---------------------------------------
     def _on_cmd(self, sample: zenoh.Sample) -> None:
@@ -130,9 +145,15 @@ class PhysicsService:
             self.rejected += 1
             log.debug("command on %s refused: %s", sample.key_expr, exc)
 
+    def _on_master_token(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            log.warning("clock master gone: running to the end on this shard's own clock")
+            self.master_t = float("inf")
+            self.master_seen.set()
+
     def _on_clock(self, sample: zenoh.Sample) -> None:
         try:
-            self.master_t = float(decode_json(sample.payload.to_bytes())["t"])
+            self.master_t = max(self.master_t, float(decode_json(sample.payload.to_bytes())["t"]))
             self.master_seen.set()
         except Exception:
             self.rejected += 1

@@ -46,11 +46,15 @@ class FieldServer:
         self._info_bytes = encode_json({"v": 1, **field.info().to_dict()})
         self._grid = grid  # optional callable(meta: dict) -> dict of arrays, for viewers
         self._decls = [
-            session.declare_queryable(keys.field_sample(self.kind), self._on_sample),
-            session.declare_queryable(keys.field_info(self.kind), self._on_info),
+            # complete=True: a replica of a stateless field answers a query on its own, so
+            # replicas behind one key share the load instead of all answering every query
+            session.declare_queryable(keys.field_sample(self.kind), self._on_sample, complete=True),
+            session.declare_queryable(keys.field_info(self.kind), self._on_info, complete=True),
         ]
         if grid is not None:
-            self._decls.append(session.declare_queryable(keys.field_grid(self.kind), self._on_grid))
+            self._decls.append(
+                session.declare_queryable(keys.field_grid(self.kind), self._on_grid, complete=True)
+            )
 
     def _on_sample(self, query: zenoh.Query) -> None:
         self.queries += 1
