@@ -1,0 +1,1 @@
+"""Gateways: processes that connect Wakefield's Zenoh world to outside protocols."""
