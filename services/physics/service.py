@@ -286,8 +286,10 @@ class PhysicsService:
                 if lag > 0:
                     time.sleep(lag)
         # the final sample at t = duration
-        if self.recorder is not None and not stop.is_set():
-            self._output(self.sim.t, self.sim.states())
+        if not stop.is_set():
+            final = self.sim.states()
+            self._output(self.sim.t, final)
+            self._publish(self.sim.t, final)
 
     def close(self) -> None:
         for d in self.decls:
