@@ -4,7 +4,7 @@
 name: demo
 description: Differential boat on a waypoint square in current, wind and waves
 seed: 42
-duration: 90.0          # s of simulated time
+duration: 100.0         # s of simulated time
 origin: {lat_deg: -30.0474, lon_deg: -51.2327, alt_m: 0.0}   # near the seed's study site
 physics:
   dt: 0.001             # s, physics step
@@ -28,4 +28,5 @@ boats:
       type: los
       speed: 1.0
       acceptance_radius: 2.0
+      gains: {ki_los: 0.05}   # integral LOS: removes the cross-track offset the current causes
       waypoints: [[25.0, -10.0], [25.0, 10.0], [0.0, 10.0], [0.0, -10.0]]

@@ -131,13 +131,14 @@ class WaypointGuidance:
 
     # -- control ----------------------------------------------------------------------------
     def _advance(self, pos: np.ndarray, t: float) -> None:
-        """Step past every waypoint inside the acceptance circle (Fossen 2021, Eq. 12.57)."""
+        """Step past every waypoint inside the acceptance circle (Fossen 2021, Eq. 12.57), or,
+        for LOS, past the end of its leg along the track."""
         n = len(self.waypoints)
         for _ in range(n + 1):
             if self.done:
                 return
             wp = self.waypoints[self.index]
-            if float(np.hypot(*(pos - wp))) > self.acceptance_radius:
+            if float(np.hypot(*(pos - wp))) > self.acceptance_radius and not self._passed(pos, wp):
                 return
             self._events.append({"type": "waypoint", "index": int(self.index), "t": float(t)})
             self._prev = wp.copy()
@@ -148,6 +149,19 @@ class WaypointGuidance:
                     self.index = 0
                 else:
                     self.done = True
+
+    def _passed(self, pos: np.ndarray, wp: np.ndarray) -> bool:
+        """LOS only: the along-track distance has reached the end of the leg, less the
+        acceptance radius (Fossen 2021, Sec. 12.4.2), so a boat pushed off its path by a
+        current still moves on to the next leg instead of circling back to the waypoint."""
+        if self.law != "los" or self._prev is None:
+            return False
+        d = wp - self._prev
+        L = float(np.hypot(*d))
+        if L < 1e-6:
+            return False
+        s_along = float(np.dot(pos - self._prev, d)) / L
+        return s_along >= L - self.acceptance_radius
 
     def update(self, state: BoatState, t: float) -> tuple[float, float]:
         """Return ``(throttle, steering)`` for the boat in ``state`` at simulation time ``t``."""
