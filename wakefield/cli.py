@@ -85,7 +85,8 @@ def _cmd_run(ns: argparse.Namespace) -> int:
         out=Path(ns.out) if ns.out else None,
         inproc=ns.inproc,
         rerun=ns.rerun,
-        mavlink=ns.mavlink,
+        mavlink=ns.mavlink or bool(ns.mavlink_args),
+        mavlink_args=ns.mavlink_args or "",
         realtime=ns.realtime,
         progress=not ns.no_progress,
         plots=not ns.no_plots,
@@ -151,6 +152,11 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--inproc", action="store_true", help="one process, no Zenoh")
     p.add_argument("--rerun", choices=["save", "serve", "connect"], help="stream to Rerun")
     p.add_argument("--mavlink", action="store_true", help="start the MAVLink gateway")
+    p.add_argument(
+        "--mavlink-args",
+        metavar="FLAGS",
+        help='flags for the gateway, e.g. "--base-port 14560 --px4" (see serve mavlink -h)',
+    )
     p.add_argument(
         "--realtime",
         nargs="?",

@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import json
 import os
+import shlex
 import signal
 import socket
 import subprocess
@@ -40,6 +41,7 @@ class RunOptions:
     inproc: bool = False
     rerun: str | None = None
     mavlink: bool = False
+    mavlink_args: str = ""  # extra flags for ``wakefield serve mavlink`` (one string)
     realtime: float | None = None
     progress: bool = True
     plots: bool = True
@@ -225,7 +227,10 @@ def run_services(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
                 )
                 services.append("rerun")
             if opts.mavlink:
-                children.append(Child("mavlink", [*base, "mavlink", scen, *seed], env, log_dir))
+                extra = shlex.split(opts.mavlink_args)
+                children.append(
+                    Child("mavlink", [*base, "mavlink", scen, *seed, *extra], env, log_dir)
+                )
                 services.append("mavlink")
             _wait_ready(session, keys, services, children, opts.ready_timeout)
             physics_argv = [*base, "physics", scen, *seed, "--out", str(out)]

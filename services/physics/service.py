@@ -201,6 +201,8 @@ class PhysicsService:
                         raise ValueError("steps must be 1..100000")
                     for _ in range(n):
                         self._advance_one()
+                    # lockstep: the state after the step, so an autopilot never lags a step
+                    self._publish(self.sim.t, self.sim.states())
                 elif op == "spawn":
                     entry = BoatEntry.model_validate(req)
                     self.sim.spawn(entry)

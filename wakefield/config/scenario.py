@@ -95,6 +95,16 @@ class ControllerConfig(Strict):
     loop: bool = False
     gains: dict[str, float] = Field(default_factory=dict)
 
+    @field_validator("gains")
+    @classmethod
+    def _known_gains(cls, v: dict[str, float]) -> dict[str, float]:
+        from wakefield.control.guidance import DEFAULT_GAINS  # the gains live with the laws
+
+        unknown = sorted(set(v) - set(DEFAULT_GAINS))
+        if unknown:
+            raise ValueError(f"unknown gains {unknown}; known: {sorted(DEFAULT_GAINS)}")
+        return v
+
 
 class BoatEntry(Strict):
     id: str
