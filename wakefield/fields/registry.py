@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from wakefield.config.loader import validate
+from wakefield.errors import ConfigError
 from wakefield.fields.base import FIELD_KINDS, CalmField, Field
 
 
@@ -29,6 +31,23 @@ class BuildContext:
     def resolve(self, path: str | Path) -> Path:
         p = Path(path).expanduser()
         return p if p.is_absolute() else (self.base_dir / p)
+
+
+def validate_spec(
+    raw: Any, types: Mapping[str, type], ctx: BuildContext, index: int
+) -> tuple[str, Any, str]:
+    """Validate the ``index``-th spec of a kind against the model its ``type`` names.
+
+    Returns ``(type, spec, key)`` with ``key`` the spec's place in the scenario file, for
+    later error messages.
+    """
+    key = f"{ctx.key_prefix}[{index}]"
+    if not isinstance(raw, Mapping):
+        raise ConfigError(ctx.source_file, key, "a mapping with a 'type' key")
+    typ = raw.get("type")
+    if typ not in types:
+        raise ConfigError(ctx.source_file, f"{key}.type", f"one of {sorted(types)} (got {typ!r})")
+    return typ, validate(types[typ], dict(raw), file=ctx.source_file, key=key), key
 
 
 def build_field(kind: str, specs: Sequence[Mapping[str, Any]] | None, ctx: BuildContext) -> Field:

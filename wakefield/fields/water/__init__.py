@@ -13,10 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from wakefield.config.loader import validate
 from wakefield.errors import ConfigError
 from wakefield.fields.base import Field, SumField
-from wakefield.fields.registry import BuildContext
+from wakefield.fields.registry import BuildContext, validate_spec
 from wakefield.fields.water.analytic import (
     ChannelCurrent,
     TidalCurrent,
@@ -112,15 +111,7 @@ def build(specs: Sequence[Mapping[str, Any]], ctx: BuildContext) -> Field:
     parts: list[Field] = []
     scales: list[Any] = []
     for i, raw in enumerate(specs):
-        key = f"{ctx.key_prefix}[{i}]"
-        if not isinstance(raw, Mapping):
-            raise ConfigError(ctx.source_file, key, "a mapping with a 'type' key")
-        typ = raw.get("type")
-        if typ not in SPECS:
-            raise ConfigError(
-                ctx.source_file, f"{key}.type", f"one of {sorted(SPECS)} (got {typ!r})"
-            )
-        spec = validate(SPECS[typ], dict(raw), file=ctx.source_file, key=key)
+        typ, spec, key = validate_spec(raw, SPECS, ctx, i)
         if typ == "tidal" and spec.mode == "multiply":
             scales.append((spec, key))
         else:

@@ -13,9 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from wakefield.config.loader import validate
 from wakefield.errors import ConfigError
-from wakefield.fields.registry import BuildContext
+from wakefield.fields.registry import BuildContext, validate_spec
 from wakefield.fields.waves.components import Components, discretise, regular
 from wakefield.fields.waves.config import (
     SPEC_TYPES,
@@ -114,15 +113,7 @@ def build(specs: Sequence[Mapping[str, Any]], ctx: BuildContext) -> WaveField:
     summaries: list[dict[str, Any]] = []
     depth: float | None = None
     for i, raw in enumerate(specs):
-        key = f"{ctx.key_prefix}[{i}]"
-        if not isinstance(raw, Mapping):
-            raise ConfigError(ctx.source_file, key, "a mapping with a 'type' key")
-        kind = raw.get("type")
-        if kind not in SPEC_TYPES:
-            raise ConfigError(
-                ctx.source_file, f"{key}.type", f"one of {sorted(SPEC_TYPES)} (got {kind!r})"
-            )
-        spec = validate(SPEC_TYPES[kind], dict(raw), file=ctx.source_file, key=key)
+        kind, spec, key = validate_spec(raw, SPEC_TYPES, ctx, i)
         d = math.inf if spec.depth is None else float(spec.depth)
         if depth is None:
             depth = d

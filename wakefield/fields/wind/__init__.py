@@ -14,10 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from wakefield.config.loader import validate
-from wakefield.errors import ConfigError
 from wakefield.fields.base import Field, SumField
-from wakefield.fields.registry import BuildContext
+from wakefield.fields.registry import BuildContext, validate_spec
 from wakefield.fields.wind.analytic import (
     GustEventWind,
     KaimalGusts,
@@ -123,15 +121,7 @@ def _cfd_field(spec: CfdSpec, ctx: BuildContext) -> CfdWind:
 
 def build_one(spec: Mapping[str, Any], ctx: BuildContext, index: int = 0) -> Field:
     """Validate and build one wind spec (``index`` is its place in the list, for messages)."""
-    key = f"{ctx.key_prefix}[{index}]"
-    if not isinstance(spec, Mapping):
-        raise ConfigError(ctx.source_file, key, "a mapping with a 'type' key")
-    typ = spec.get("type")
-    if typ not in SPEC_TYPES:
-        raise ConfigError(
-            ctx.source_file, f"{key}.type", f"one of {sorted(SPEC_TYPES)} (got {typ!r})"
-        )
-    s = validate(SPEC_TYPES[typ], dict(spec), file=ctx.source_file, key=key)
+    _, s, key = validate_spec(spec, SPEC_TYPES, ctx, index)
     if isinstance(s, UniformSpec | ProfileSpec):
         return _mean_field(s)
     if isinstance(s, GustsSpec):
