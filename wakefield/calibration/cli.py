@@ -1,0 +1,292 @@
+"""``wakefield calibrate --boat BOAT.yaml --log TRIAL... [--validate TRIAL...] [--mapping MAP.yaml]
+--out DIR``: replay measured trials, find the residual, trace it to missing effects, report the
+error before and after (``docs/calibration.md``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wakefield.calibration import residuals as rsd
+from wakefield.calibration.effects import apply_boat
+from wakefield.calibration.logs import Trial, read_trial
+from wakefield.calibration.replay import corrected, make_windows, replay
+from wakefield.calibration.report import plot, write_boat, write_json, write_markdown
+from wakefield.calibration.select import select
+from wakefield.errors import DataError, WakefieldError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--boat", required=True, help="boat file (YAML) to calibrate")
+    p.add_argument("--log", nargs="+", required=True, help="training trials (.tlog, .bin, .csv)")
+    p.add_argument("--validate", nargs="*", default=[], help="validation trials (never fitted)")
+    p.add_argument("--mapping", help="YAML mapping of the CSV columns (needed for .csv logs)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--window", type=float, default=3.0, help="replay window, s (default 3)")
+    p.add_argument("--dt", type=float, default=0.01, help="physics step, s (default 0.01)")
+    p.add_argument("--max-duration", type=float, help="use only the first S seconds of each log")
+    p.add_argument("--effects", nargs="*", help="restrict the catalog to these effects")
+    p.add_argument(
+        "--min-gain",
+        type=float,
+        default=0.05,
+        help="held-out error reduction an effect must bring (default 0.05)",
+    )
+    p.add_argument("--max-effects", type=int, default=3)
+    p.add_argument(
+        "--verify",
+        type=int,
+        default=2,
+        help="candidates fitted per round after the score test (default 2)",
+    )
+    p.add_argument("--max-nfev", type=int, default=8, help="replays per least-squares fit")
+    p.add_argument(
+        "--keep-idle",
+        action="store_true",
+        help="keep the idle start and end of each log (default: trimmed to 5 s)",
+    )
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _errors(boat, trials, windows, active, dt) -> tuple[dict, dict, list]:
+    sims, data = replay(boat, trials, windows, active, dt=dt)
+    res = rsd.pairs(data, windows, sims)
+    return rsd.stats(res), res, sims
+
+
+def _remaining(after_val: dict, noise: dict, structure: dict) -> str:
+    out = []
+    for c in ("u", "v", "r", "yaw"):
+        if c not in after_val or c not in noise:
+            continue
+        ratio = after_val[c]["rmse"] / noise[c]
+        if ratio < 2.0:
+            out.append(
+                f"{c}: RMSE {after_val[c]['rmse']:.3g} is {ratio:.1f} x the measurement "
+                f"noise ({noise[c]:.2g}): at the noise level."
+            )
+            continue
+        s = structure.get(c, {})
+        corr = sorted(s.get("correlation", {}).items(), key=lambda kv: -abs(kv[1]))[:3]
+        cs = ", ".join(f"{k} {v:+.2f}" for k, v in corr)
+        hd = ", ".join(f"{k} {v:+.3g}" for k, v in s.get("by_heading", {}).items())
+        out.append(
+            f"{c}: RMSE {after_val[c]['rmse']:.3g} is {ratio:.1f} x the measurement noise "
+            f"({noise[c]:.2g}), above it; strongest correlations: {cs}; lag-1 "
+            f"autocorrelation {s.get('autocorrelation_lag1', 0):.2f}; mean residual by "
+            f"heading: {hd}.  No catalog effect explains it."
+        )
+    return "\n".join(f"- {x}" for x in out)
+
+
+def calibrate(
+    boat_file: str | Path,
+    logs: Sequence[str | Path],
+    validate: Sequence[str | Path] = (),
+    *,
+    out: str | Path,
+    mapping: str | Path | None = None,
+    window_s: float = 3.0,
+    dt: float = 0.01,
+    max_duration: float | None = None,
+    effects: Sequence[str] | None = None,
+    min_gain: float = 0.05,
+    max_effects: int = 3,
+    max_nfev: int = 8,
+    verify: int = 2,
+    plots: bool = True,
+    progress: bool = True,
+    trim_idle: bool = True,
+    trials: tuple[list[Trial], list[Trial]] | None = None,
+) -> dict[str, Any]:
+    """Run a whole calibration and write its outputs in ``out``; returns report.json's content."""
+    from wakefield.config.boat import load_boat
+
+    outp = Path(out)
+    outp.mkdir(parents=True, exist_ok=True)
+    boat = load_boat(boat_file)
+    acts = [t.name for t in boat.thrusters] + [j.name for j in boat.joints]
+    if trials is None:
+        train = [read_trial(p, acts, mapping=mapping) for p in logs]
+        val = [read_trial(p, acts, mapping=mapping) for p in validate]
+    else:
+        train, val = trials
+    if trim_idle:
+        train = [t.trim_idle() for t in train]
+        val = [t.trim_idle() for t in val]
+    if max_duration:
+        train = [t.crop(max_duration) for t in train]
+        val = [t.crop(max_duration) for t in val]
+    for tr in train + val:
+        missing = [a for a in acts if a not in tr.actuators]
+        if missing:
+            raise DataError(
+                tr.source,
+                f"actuators {missing}",
+                f"a command for every actuator of the boat {acts}",
+            )
+        if not tr.segments:
+            raise DataError(
+                tr.source,
+                "whole log",
+                f"at least one usable stretch of 5 s; problems: {tr.issues[:5]}",
+            )
+    report: dict[str, Any] = {
+        "status": "running",
+        "boat": {"name": boat.name, "file": str(boat_file)},
+        "logs": {"train": [t.source for t in train], "validate": [t.source for t in val]},
+        "settings": {
+            "verify": verify,
+            "window_s": window_s,
+            "dt": dt,
+            "min_gain": min_gain,
+            "max_duration": max_duration,
+            "trim_idle": trim_idle,
+        },
+        "issues": {t.name: t.issues for t in train + val if t.issues},
+        "segments": {
+            t.name: [[float(t.t[a]), float(t.t[b - 1])] for a, b in t.segments] for t in train + val
+        },
+    }
+    w_train = make_windows(train, window_s)
+    if val:
+        v_trials, w_val = val, make_windows(val, window_s)
+    else:  # held-out windows of the training logs
+        v_trials, w_val = train, w_train[1::2]
+    noise = rsd.noise_level(train)
+    report["noise"] = noise
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="calibrate (replayed)", unit=" boat-s", file=sys.stderr, mininterval=1.0)
+    rate = 1.0 / train[0].dt
+
+    def tick(n: int) -> None:
+        if bar is not None:
+            bar.update(round(n / rate, 1))
+
+    try:
+        b_train, res_train, _ = _errors(boat, train, w_train, [], dt)
+        b_val, res_val0, sims_val0 = _errors(boat, v_trials, w_val, [], dt)
+        report["before"] = {"train": b_train, "validate": b_val}
+        write_json(outp, report)
+        weights = rsd.weights(res_train, noise)
+        report["weights"] = weights
+        sel = select(
+            boat,
+            train,
+            weights,
+            window_s=window_s,
+            dt=dt,
+            candidates=effects,
+            min_gain=min_gain,
+            max_effects=max_effects,
+            max_nfev=max_nfev,
+            verify=verify,
+            progress=tick,
+        )
+        a_train, _, _ = _errors(boat, train, w_train, sel.accepted, dt)
+        a_val, res_val1, sims_val1 = _errors(boat, v_trials, w_val, sel.accepted, dt)
+    finally:
+        if bar is not None:
+            bar.close()
+    report["after"] = {"train": a_train, "validate": a_val}
+    gains = {s["name"]: s for s in sel.steps}
+    report["effects_added"] = [
+        {
+            "name": e.name,
+            "kind": e.kind,
+            "description": e.description,
+            "parameters": e.values(v),
+            "uncertainty": {p.name: float(x) for p, x in zip(e.params, s, strict=True)},
+            "units": {p.name: p.unit for p in e.params},
+            "held_out_gain": gains.get(e.name, {}).get("held_out_gain"),
+            "delta_bic": gains.get(e.name, {}).get("delta_bic"),
+            "round": gains.get(e.name, {}).get("round"),
+        }
+        for e, v, s in sel.fitted
+    ]
+    report["candidates"] = sel.candidates
+    report["stopped"] = sel.stopped
+    data1 = corrected(v_trials, sel.accepted, shift=False)
+    struct = rsd.structure(res_val1, v_trials, data1)
+    report["structure_after"] = struct
+    report["remaining"] = _remaining(a_val, noise, struct)
+    report["status"] = "done"
+    write_json(outp, report)
+    files = []
+    if plots and w_val:
+        k = w_val[0].trial
+        ws = [w for w in w_val if w.trial == k]
+        idx = [i for i, w in enumerate(w_val) if w.trial == k]
+        files = plot(
+            outp,
+            v_trials[k].name,
+            v_trials[k].t,
+            data1[k],
+            [sims_val0[i] for i in idx],
+            [sims_val1[i] for i in idx],
+            ws,
+            f"{boat.name}: {v_trials[k].name}, measured vs simulated",
+        )
+    write_markdown(outp, report, files)
+    write_boat(
+        outp,
+        str(boat_file),
+        apply_boat(boat, sel.accepted),
+        sel.accepted,
+        sel.fitted,
+        ", ".join(Path(t.source).name for t in train),
+    )
+    return report
+
+
+def main(ns: argparse.Namespace) -> int:
+    try:
+        rep = calibrate(
+            ns.boat,
+            ns.log,
+            ns.validate,
+            out=ns.out,
+            mapping=ns.mapping,
+            window_s=ns.window,
+            dt=ns.dt,
+            max_duration=ns.max_duration,
+            effects=ns.effects,
+            min_gain=ns.min_gain,
+            max_effects=ns.max_effects,
+            max_nfev=ns.max_nfev,
+            verify=ns.verify,
+            plots=not ns.no_plots,
+            progress=not ns.quiet,
+            trim_idle=not ns.keep_idle,
+        )
+    except WakefieldError as exc:
+        print(f"wakefield calibrate: {exc}", file=sys.stderr)
+        return 2
+    names = [e["name"] for e in rep["effects_added"]] or ["none"]
+    b, a = rep["before"]["validate"], rep["after"]["validate"]
+    print(f"effects added: {', '.join(names)}")
+    for c in ("sog", "u", "v", "r", "yaw", "pos"):
+        if c in b and c in a:
+            print(f"  {c:4s} validation RMSE {b[c]['rmse']:.4f} -> {a[c]['rmse']:.4f}")
+    print(f"report: {Path(ns.out) / 'report.md'}")
+    return 0
+
+
+def _entry(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="wakefield calibrate", description=__doc__)
+    add_arguments(p)
+    return main(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    raise SystemExit(_entry())

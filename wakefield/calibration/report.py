@@ -1,0 +1,191 @@
+"""Calibration outputs in the run directory: ``report.json``, ``report.md``, plots and
+``boat_calibrated.yaml``.  Each file is written as soon as its content is known, so a run that
+fails half-way leaves readable partial outputs (``report.json`` carries ``"status"``)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from wakefield.calibration.effects import Active
+from wakefield.calibration.residuals import STAT_CHANNELS
+
+UNITS = {"sog": "m/s", "u": "m/s", "v": "m/s", "yaw": "rad", "r": "rad/s", "pos": "m"}
+
+
+def write_json(out: Path, report: dict[str, Any]) -> Path:
+    p = out / "report.json"
+    tmp = p.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(_clean(report), indent=2), encoding="utf-8")
+    tmp.replace(p)
+    return p
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, np.floating | float):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _table(before: dict, after: dict, split: str) -> list[str]:
+    rows = [
+        "| channel | MAE before | MAE after | RMSE before | RMSE after | unit |",
+        "|---|---|---|---|---|---|",
+    ]
+    b, a = before.get(split, {}), after.get(split, {})
+    for c in STAT_CHANNELS:
+        if c in b and c in a:
+            rows.append(
+                f"| {c} | {b[c]['mae']:.4f} | {a[c]['mae']:.4f} | {b[c]['rmse']:.4f} | "
+                f"{a[c]['rmse']:.4f} | {UNITS[c]} |"
+            )
+    return rows
+
+
+def write_markdown(out: Path, report: dict[str, Any], plots: Sequence[str]) -> Path:
+    lines = [f"# Calibration of {report['boat']['name']}", ""]
+    lines += [
+        f"Boat file: `{report['boat']['file']}`; training logs: "
+        + ", ".join(f"`{t}`" for t in report["logs"]["train"])
+        + "; validation logs: "
+        + (
+            ", ".join(f"`{t}`" for t in report["logs"]["validate"])
+            or "none (held-out windows of the training logs)"
+        ),
+        "",
+        f"Replay: sliding windows of {report['settings']['window_s']} s re-initialised "
+        f"from the measured state, physics step {report['settings']['dt']} s.",
+        "",
+    ]
+    for split in ("train", "validate"):
+        lines += [f"## Error before and after, {split}", ""]
+        lines += _table(report["before"], report["after"], split) + [""]
+    lines += ["## Effects added", ""]
+    if not report["effects_added"]:
+        lines += ["None: no candidate lowered the held-out error enough (see below).", ""]
+    for e in report["effects_added"]:
+        ps = ", ".join(
+            f"{k} = {v:.4g} ± {e['uncertainty'][k]:.2g} {e['units'][k]}"
+            for k, v in e["parameters"].items()
+        )
+        lines.append(
+            f"- **{e['name']}** ({e['kind']}): {ps}; {e['description']}; held-out "
+            f"error removed {100 * e['held_out_gain']:.1f} %."
+        )
+    lines += [
+        "",
+        "## Candidates",
+        "",
+        "| effect | round | predicted gain | held-out gain | dBIC | accepted |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in report["candidates"]:
+        hg = c.get("held_out_gain")
+        db = c.get("delta_bic")
+        lines.append(
+            f"| {c['name']} | {c['round']} | {c['predicted_gain']:.3f} | "
+            f"{'' if hg is None else f'{hg:.3f}'} | {'' if db is None else f'{db:.1f}'} | "
+            f"{'yes' if c['accepted'] else 'no'} |"
+        )
+    lines += ["", f"Stopped: {report.get('stopped', '')}", "", "## What is left", ""]
+    lines += [report.get("remaining", ""), ""]
+    if report.get("issues"):
+        lines += ["## Log problems found (left out)", ""]
+        for name, iss in report["issues"].items():
+            for i in iss:
+                lines.append(
+                    f"- `{name}` {i['t0']:.1f}-{i['t1']:.1f} s: {i['kind']}: {i['detail']}"
+                )
+        lines.append("")
+    if plots:
+        lines += ["## Plots", ""] + [f"![{Path(p).stem}]({Path(p).name})" for p in plots] + [""]
+    p = out / "report.md"
+    p.write_text("\n".join(lines), encoding="utf-8")
+    return p
+
+
+def plot(
+    out: Path,
+    name: str,
+    t: np.ndarray,
+    meas: dict,
+    before: list[dict],
+    after: list[dict],
+    windows: Sequence,
+    title: str,
+) -> list[str]:
+    """Measured vs simulated (before, after) per channel, and the residuals before and after."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chans = ("u", "v", "r", "yaw")
+    fig, axes = plt.subplots(len(chans), 2, figsize=(12, 9), sharex=True)
+    for row, c in enumerate(chans):
+        ax, axr = axes[row]
+        ax.plot(t, meas[c], "k.", ms=2, label="measured")
+        for j, w in enumerate(windows):
+            tt = t[w.i0 : w.i1]
+            ax.plot(tt, before[j][c], "C3", lw=1, label="before" if j == 0 else None)
+            ax.plot(tt, after[j][c], "C0", lw=1, label="after" if j == 0 else None)
+            m = meas[c][w.i0 : w.i1]
+            d0, d1 = before[j][c] - m, after[j][c] - m
+            if c == "yaw":
+                d0 = (d0 + math.pi) % (2 * math.pi) - math.pi
+                d1 = (d1 + math.pi) % (2 * math.pi) - math.pi
+            axr.plot(tt, d0, "C3", lw=1)
+            axr.plot(tt, d1, "C0", lw=1)
+        ax.set_ylabel(f"{c} [{UNITS[c]}]")
+        axr.set_ylabel(f"residual {c}")
+        axr.axhline(0.0, color="k", lw=0.5)
+    axes[0][0].legend(loc="best", fontsize=8)
+    axes[-1][0].set_xlabel("t [s]")
+    axes[-1][1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    p = out / f"replay_{name}.png"
+    fig.savefig(p, dpi=80)
+    plt.close(fig)
+    return [str(p)]
+
+
+def write_boat(
+    out: Path, boat_file: str, cfg_after, active: Active, fitted: list, source: str
+) -> Path:
+    """The calibrated boat file: the boat effects applied to the boat, every number's origin in
+    the header; environment and sensor effects (not part of a boat) listed there too."""
+    data = cfg_after.model_dump(mode="json", exclude_defaults=True)
+    head = [
+        f"# Calibrated from {boat_file} by `wakefield calibrate` on {source}.",
+        "# Changed by the calibration (value ± 1 sigma from the Jacobian of the fit):",
+    ]
+    for e, v, s in fitted:
+        for p, x, sx in zip(e.params, v, s, strict=True):
+            where = {
+                "boat": "in this file",
+                "environment": "NOT in this file: a scenario field",
+                "sensor": "NOT in this file: a property of the logs",
+            }[e.kind]
+            add = "added to the input file's value, " if e.additive else ""
+            head.append(f"#   {e.name}.{p.name} = {x:.5g} ± {sx:.2g} {p.unit} ({add}{where})")
+    if not fitted:
+        head.append("#   nothing: the declared model already explains the logs")
+    head.append("# Every other number is the input boat file's (see its comments for sources).")
+    p = out / "boat_calibrated.yaml"
+    p.write_text("\n".join(head) + "\n" + yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return p
