@@ -53,10 +53,10 @@ def validate(model: type[M], data: Any, *, file: str | Path, key: str = "") -> M
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = tuple(
-        x
-        for x in err["loc"]
-        if not (isinstance(x, str) and (x.startswith("function-") or x == "[key]"))
-    )
+            x
+            for x in err["loc"]
+            if not (isinstance(x, str) and (x.startswith("function-") or x == "[key]"))
+        )
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown key (check the spelling against the documented schema)"
