@@ -113,3 +113,18 @@ def test_rudder_boat_turns_with_the_rudder() -> None:
     assert n_rudder == pytest.approx(-n_others, rel=0.02)
     assert abs(s.forces["propulsion"][5]) < 1e-6
     assert abs(s.forces["hydrodynamics"][5]) > 0.9 * abs(n_rudder)  # mostly hull damping
+
+
+def test_set_velocity_reads_back_as_nu() -> None:
+    """A replay starts a boat mid-manoeuvre: the velocity set is the velocity the state reports."""
+    boats = Path(__file__).resolve().parents[1] / "boats"
+    world = PhysicsWorld(PhysicsConfig(dt=0.01))
+    try:
+        world.add_boat("b", load_boat(boats / "differential.yaml"), StartPose(yaw_deg=30.0))
+        nu = [0.8, -0.2, 0.0, 0.0, 0.0, 0.3]
+        world.set_velocity("b", nu)
+        np.testing.assert_allclose(world.state("b").nu, nu, atol=1e-9)
+        with pytest.raises(ValueError, match="6 finite"):
+            world.set_velocity("b", [1.0, 2.0])
+    finally:
+        world.close()

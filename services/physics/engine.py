@@ -181,6 +181,19 @@ class PhysicsWorld:
             raise ValueError(f"unknown boat {boat_id!r}; boats here: {self.boat_ids}")
         return b
 
+    def set_velocity(self, boat_id: str, nu: Sequence[float]) -> None:
+        """Set a boat's body-frame velocity ``nu = [u, v, w, p, q, r]`` (FLU, at the body
+        origin), e.g. to start a replay from a measured state mid-manoeuvre."""
+        b = self._boat(boat_id)
+        nu = np.asarray(nu, dtype=float)
+        if nu.shape != (6,) or not np.all(np.isfinite(nu)):
+            raise ValueError(f"nu must be 6 finite numbers, got {nu!r}")
+        arm = b.R @ b.model.r_g  # body origin -> CG, world frame
+        ang = b.R @ nu[3:]
+        lin = b.R @ nu[:3] + np.cross(ang, arm)
+        p.resetBaseVelocity(b.body, list(lin), list(ang), physicsClientId=self._c)
+        b.lin, b.ang = lin, ang
+
     def model(self, boat_id: str) -> BoatModel:
         """The force model of a boat (for inspection and tests)."""
         return self._boat(boat_id).model

@@ -78,16 +78,7 @@ def _init_value(a: np.ndarray, i: int, default: float = 0.0) -> float:
 
 def _set_velocity(world, bid: str, u: float, v: float, r: float) -> None:
     """Give a freshly added boat its measured sway and yaw rate too (StartPose carries only u)."""
-    import pybullet as p
-
-    b = world._boat(bid)
-    R = b.R
-    arm = R @ b.model.r_g  # body origin -> CG, world
-    v_o = R @ np.array([u, v, 0.0])
-    ang = R @ np.array([0.0, 0.0, r])
-    lin = v_o + np.cross(ang, arm)
-    p.resetBaseVelocity(b.body, list(lin), list(ang), physicsClientId=world._c)
-    b.lin, b.ang = lin, ang
+    world.set_velocity(bid, [u, v, 0.0, 0.0, 0.0, r])
 
 
 def _init_lag(model, trial: Trial, i0: int) -> None:
