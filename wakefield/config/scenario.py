@@ -102,7 +102,7 @@ class ControllerConfig(Strict):
 
         unknown = sorted(set(v) - set(DEFAULT_GAINS))
         if unknown:
-            raise ValueError(f"unknown gains {unknown}; known: {sorted(DEFAULT_GAINS)}")
+            raise ValueError(f"unknown controller gains {unknown}; known: {sorted(DEFAULT_GAINS)}")
         return v
 
 
