@@ -33,9 +33,10 @@ DT = 0.01  # s: straight runs below 1.5 m/s (field-trial speeds agree to 0.1 % w
 
 
 def scenario_path() -> Path:
-    """The analytic river: the study site's canal (``scenarios/site_upstream.yaml``, usable with
-    ``--scenario``) is about as fast along its bank as mid-canal (1.16 vs 1.15 m/s at x = -30 m),
-    so it cannot show the bank effect."""
+    """The analytic river.  The study site's canal (``scenarios/site_upstream.yaml``, usable with
+    ``--scenario``) also shows the bank effect above the bridge, but at about 1.2 m/s mid-canal
+    the 1.41 m/s boat barely makes headway there (0.50 m/s along the bank, 0.20 mid-canal), so the
+    default is a slower river closer to the seed's Fig. 9."""
     return SCENARIOS / "exp_upstream.yaml"
 
 
