@@ -1,5 +1,5 @@
 # Lutra Airboat (Platypus), the seed's airboat: one fan above the water on an azimuth joint.
-# Seed = the USVsim paper (Paravisi et al. 2019, /work/shared/seed/usvsim_paper.txt).
+# Seed = the USVsim paper (Paravisi et al. 2019, Sensors 19(5):1068).
 # Body origin: midship, centreline, keel; FLU axes (x forward, y port, z up).
 #
 # Drag law: Table 2's "linear drag coefficient" 6.9 only reproduces the measured maximum speed

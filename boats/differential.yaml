@@ -1,5 +1,5 @@
 # Lutra Prop (Platypus), the seed's "differential boat": two underwater propellers.
-# Seed = the USVsim paper (Paravisi et al. 2019, /work/shared/seed/usvsim_paper.txt).
+# Seed = the USVsim paper (Paravisi et al. 2019, Sensors 19(5):1068).
 # Body origin: midship, centreline, keel; FLU axes (x forward, y port, z up).
 #
 # Drag law: the seed's Table 2 calls 11.33 a "linear drag coefficient", but a linear law

@@ -1,5 +1,5 @@
 # The seed's sailboat: the Lutra hull with a rigid sail, a rudder and a 30 kg keel (seed §3.4).
-# Seed = the USVsim paper (Paravisi et al. 2019, /work/shared/seed/usvsim_paper.txt).
+# Seed = the USVsim paper (Paravisi et al. 2019, Sensors 19(5):1068).
 # Body origin: midship, centreline, keel; FLU axes (x forward, y port, z up).
 # Drag law: quadratic hull drag (see differential.yaml); the keel and rudder add their own lift
 # and drag as foils.
