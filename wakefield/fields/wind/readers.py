@@ -435,13 +435,18 @@ def read_paraview_csv(
         p, v, t = _read_one_csv(f, field, points)
         snaps.append((p, v))
         found.append(float(t[0]))
+    return _series(path, files, snaps, found, times, time_step, "paraview_csv")
+
+
+def _series(path, files, snaps, found, times, time_step, fmt: str) -> VelocityData:
+    """One ``VelocityData`` from per-file snapshots (points must agree across files)."""
     pts, vals = _stack_snapshots(files, snaps)
     return VelocityData(
         points=pts,
         times=_snapshot_times(files, found, times, time_step),
         values=vals,
         source=str(path) if isinstance(path, str | Path) else str(files[0]),
-        format="paraview_csv",
+        format=fmt,
         files=[str(f) for f in files],
     )
 
@@ -541,15 +546,7 @@ def read_vtu(
     files = expand_files(path)
     snaps = [_read_one_mesh(f, field) for f in files]
     found = [float("nan")] * len(files)
-    pts, vals = _stack_snapshots(files, snaps)
-    return VelocityData(
-        points=pts,
-        times=_snapshot_times(files, found, times, time_step),
-        values=vals,
-        source=str(path) if isinstance(path, str | Path) else str(files[0]),
-        format="vtu",
-        files=[str(f) for f in files],
-    )
+    return _series(path, files, snaps, found, times, time_step, "vtu")
 
 
 def write_vtu(
