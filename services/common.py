@@ -9,7 +9,7 @@ from collections.abc import Callable
 from typing import Any
 
 from wakefield.config.scenario import LoadedScenario
-from wakefield.fields.registry import BuildContext, build_field
+from wakefield.fields.registry import scenario_field
 from wakefield.keys import Keys
 from wakefield.transport import open_session, serve_field, zenoh_config
 
@@ -35,15 +35,6 @@ class StopFlag:
         return self.event.wait(timeout)
 
 
-def field_context(loaded: LoadedScenario, kind: str) -> BuildContext:
-    return BuildContext(
-        base_dir=loaded.base_dir,
-        seed=loaded.scenario.seed,
-        source_file=str(loaded.path),
-        key_prefix=f"fields.{kind}",
-    )
-
-
 def run_field_service(
     kind: str,
     loaded: LoadedScenario,
@@ -54,7 +45,7 @@ def run_field_service(
 ) -> int:
     """Build the scenario's ``kind`` field and serve it until SIGINT/SIGTERM.  Returns 0."""
     stop = stop or StopFlag()
-    field = build_field(kind, loaded.scenario.fields.get(kind), field_context(loaded, kind))
+    field = scenario_field(loaded, kind)
     keys = Keys(loaded.scenario.world)
     with open_session(zenoh_config(**(zenoh_args or {}))) as session:
         server = serve_field(session, field, keys=keys, grid=grid(field) if grid else None)

@@ -14,7 +14,6 @@ from services.water import service as water_service
 from wakefield.codec import encode_arrays
 from wakefield.config.scenario import load_scenario
 from wakefield.errors import ServiceError
-from wakefield.fields.registry import build_field
 from wakefield.fields.water.hecras_write import area_from_functions, rect_mesh, write_plan
 from wakefield.keys import Keys
 from wakefield.transport import RemoteField, open_session, serve_field, zenoh_config
@@ -58,9 +57,9 @@ def _points(n, seed=0):
 def test_remote_water_field_is_bit_identical_and_refuses_bad_queries(tmp_path, zenoh_pair):
     server, client = zenoh_pair
     loaded = _scenario(tmp_path, "w1")
-    from services.common import field_context
+    from wakefield.fields.registry import scenario_field
 
-    local = build_field("water", loaded.scenario.fields["water"], field_context(loaded, "water"))
+    local = scenario_field(loaded, "water")
     keys = Keys("w1")
     srv = serve_field(server, local, keys=keys, max_points=5000, grid=water_service.grid(local))
     remote = RemoteField(client, "water", keys=keys, timeout=5)

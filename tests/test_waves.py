@@ -373,8 +373,8 @@ def test_every_spectrum_type_keeps_its_variance(spec):
 
 
 def test_a_bad_spec_in_a_scenario_file_names_that_file(tmp_path):
-    from services.common import field_context
     from wakefield.config.scenario import load_scenario
+    from wakefield.fields.registry import scenario_field
 
     path = tmp_path / "bad.yaml"
     path.write_text(
@@ -383,5 +383,5 @@ def test_a_bad_spec_in_a_scenario_file_names_that_file(tmp_path):
     )
     loaded = load_scenario(path)
     with pytest.raises(ConfigError) as err:
-        build_field("waves", loaded.scenario.fields["waves"], field_context(loaded, "waves"))
+        scenario_field(loaded, "waves")
     assert err.value.file == str(path.resolve()) and err.value.key == "fields.waves[1].tp"

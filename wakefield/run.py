@@ -28,7 +28,7 @@ from wakefield.codec import decode_json
 from wakefield.config.scenario import LoadedScenario, load_scenario
 from wakefield.errors import ServiceError, WakefieldError
 from wakefield.fields.base import FIELD_KINDS
-from wakefield.fields.registry import BuildContext, build_field
+from wakefield.fields.registry import scenario_field
 from wakefield.keys import Keys
 
 
@@ -64,20 +64,7 @@ def progress_bar(total: float, name: str, enabled: bool) -> tqdm:
 
 def local_fields(loaded: LoadedScenario) -> dict:
     """Every field kind of the scenario, built in this process."""
-    sc = loaded.scenario
-    return {
-        kind: build_field(
-            kind,
-            sc.fields.get(kind),
-            BuildContext(
-                base_dir=loaded.base_dir,
-                seed=sc.seed,
-                source_file=str(loaded.path),
-                key_prefix=f"fields.{kind}",
-            ),
-        )
-        for kind in FIELD_KINDS
-    }
+    return {kind: scenario_field(loaded, kind) for kind in FIELD_KINDS}
 
 
 def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> dict:

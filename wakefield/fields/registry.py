@@ -33,6 +33,18 @@ class BuildContext:
         return p if p.is_absolute() else (self.base_dir / p)
 
 
+def scenario_field(loaded: Any, kind: str) -> Field:
+    """The ``kind`` field of a loaded scenario (``wakefield.config.scenario.LoadedScenario``):
+    its specs, its folder for relative paths, its seed, and its file for error messages."""
+    ctx = BuildContext(
+        base_dir=loaded.base_dir,
+        seed=loaded.scenario.seed,
+        source_file=str(loaded.path),
+        key_prefix=f"fields.{kind}",
+    )
+    return build_field(kind, loaded.scenario.fields.get(kind), ctx)
+
+
 def validate_spec(
     raw: Any, types: Mapping[str, type], ctx: BuildContext, index: int
 ) -> tuple[str, Any, str]:

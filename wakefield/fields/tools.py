@@ -12,7 +12,7 @@ import numpy as np
 
 from wakefield.config.scenario import load_scenario
 from wakefield.errors import ConfigError, DataError
-from wakefield.fields.registry import BuildContext, build_field
+from wakefield.fields.registry import scenario_field
 
 _HDF_SUFFIXES = {".hdf", ".h5", ".hdf5"}
 
@@ -90,13 +90,7 @@ def sample_to_csv(
     if dt <= 0 or duration <= 0:
         raise ConfigError("--dt/--duration", "", "positive numbers of seconds")
     loaded = load_scenario(scenario)
-    ctx = BuildContext(
-        base_dir=loaded.base_dir,
-        seed=loaded.scenario.seed,
-        source_file=str(loaded.path),
-        key_prefix=f"fields.{kind}",
-    )
-    field = build_field(kind, loaded.scenario.fields.get(kind), ctx)
+    field = scenario_field(loaded, kind)
     pts = point.reshape(1, 3)
     times = t0 + np.arange(int(round(duration / dt)) + 1) * dt
     out.parent.mkdir(parents=True, exist_ok=True)
