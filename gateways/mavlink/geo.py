@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from wakefield.config.scenario import GeoOrigin
-from wakefield.geo import enu_to_geodetic, geodetic_to_enu
+from wakefield.geo import enu_to_geodetic, enu_to_ned, geodetic_to_enu
 
 
 class GeoFrame:
@@ -49,7 +49,8 @@ def rates_flu_to_frd(p: float, q: float, r: float) -> tuple[float, float, float]
 
 
 def vec_enu_to_ned(v) -> tuple[float, float, float]:
-    return float(v[1]), float(v[0]), -float(v[2])
+    n, e, d = enu_to_ned(v)
+    return float(n), float(e), float(d)
 
 
 def vec_flu_to_frd(v) -> tuple[float, float, float]:
