@@ -41,6 +41,7 @@ def test_remote_field_answers_bit_identically(zenoh_pair):
     local = SwirlField()
     srv = serve_field(server, local, keys=keys)
     remote = RemoteField(client, "water", keys=keys, timeout=5)
+    remote.wait_ready()  # a new declaration reaches the other peer asynchronously
     for n, t in [(1, 0.0), (1000, 12.5), (0, 3.0)]:
         pts = _rng_points(n, seed=n)
         a, b = local.sample(pts, t), remote.sample(pts, t)
@@ -48,7 +49,7 @@ def test_remote_field_answers_bit_identically(zenoh_pair):
         for k in a:
             np.testing.assert_array_equal(a[k], b[k])  # exact: binary float64 on the wire
     assert remote.info() == local.info()
-    assert srv.queries == 3 and srv.errors == 0
+    assert srv.queries == 3 and srv.errors == 0  # info queries are not counted
     srv.close()
 
 
@@ -57,6 +58,8 @@ def test_bad_queries_get_error_replies_and_the_server_keeps_serving(zenoh_pair):
     keys = Keys("t2")
     srv = serve_field(server, SwirlField(), keys=keys, max_points=100)
     key = keys.field_sample("water")
+    remote = RemoteField(client, "water", keys=keys, timeout=5)
+    remote.wait_ready()  # sample is declared before info: once info answers, sample does too
 
     def ask(payload):
         replies = list(client.get(key, payload=payload, timeout=5))
@@ -75,7 +78,6 @@ def test_bad_queries_get_error_replies_and_the_server_keeps_serving(zenoh_pair):
     for payload in bad:
         rep = ask(payload)
         assert rep.ok is None and rep.err is not None
-    remote = RemoteField(client, "water", keys=keys, timeout=5)
     with pytest.raises(ServiceError, match="too many points"):
         remote.sample(np.zeros((101, 3)), 0.0)
     out = remote.sample(np.zeros((2, 3)), 1.0)  # still serving

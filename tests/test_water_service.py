@@ -63,6 +63,7 @@ def test_remote_water_field_is_bit_identical_and_refuses_bad_queries(tmp_path, z
     keys = Keys("w1")
     srv = serve_field(server, local, keys=keys, max_points=5000, grid=water_service.grid(local))
     remote = RemoteField(client, "water", keys=keys, timeout=5)
+    remote.wait_ready()  # a new declaration reaches the other peer asynchronously
     for n, t in [(1, 0.0), (1000, 37.5), (0, 10.0)]:
         pts = _points(n, seed=n)
         a, b = local.sample(pts, t), remote.sample(pts, t)
