@@ -115,6 +115,8 @@ def _start_long_run(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
         [sys.executable, "-m", "wakefield", "run", str(scen), "--out", str(out),
          "--no-progress", "--no-plots", "--realtime", "1"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
+        # as from a terminal, whatever started this test (a background job ignores SIGINT)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
@@ -127,8 +129,26 @@ def _start_long_run(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
     raise AssertionError("long run did not start")
 
 
-def test_a_crashing_service_fails_the_run_and_stops_the_others(tmp_path):
+@pytest.fixture
+def long_run(tmp_path):
+    """A 600 s real-time run; whatever a test does to it, nothing is left running afterwards."""
     proc, out = _start_long_run(tmp_path)
+    kids = _children_of(proc.pid)
+    try:
+        yield proc, out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        for c in kids:
+            try:
+                c.kill()
+            except psutil.NoSuchProcess:
+                pass
+
+
+def test_a_crashing_service_fails_the_run_and_stops_the_others(long_run):
+    proc, out = long_run
     kids = _children_of(proc.pid)
     water = next(c for c in kids if "serve water" in " ".join(c.cmdline()))
     water.send_signal(signal.SIGKILL)
@@ -142,11 +162,12 @@ def test_a_crashing_service_fails_the_run_and_stops_the_others(tmp_path):
     assert traj.shape[0] > 1
 
 
-def test_ctrl_c_stops_every_child(tmp_path):
-    proc, out = _start_long_run(tmp_path)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])
+def test_ctrl_c_or_sigterm_stops_every_child(long_run, sig):
+    proc, out = long_run
     kids = _children_of(proc.pid)
     assert len(kids) >= 4
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     proc.communicate(timeout=60)
     assert proc.returncode != 0
     gone, alive = psutil.wait_procs(kids, timeout=10)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -220,9 +221,14 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return ap
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM (kill, docker stop): the same clean stop as Ctrl-C
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser(argv)
     ns = ap.parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)  # services install their own stop handlers
     logging.basicConfig(
         level=logging.WARNING - 10 * min(ns.verbose, 2),
         format="%(asctime)s %(name)s %(levelname)s: %(message)s",
