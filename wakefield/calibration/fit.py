@@ -2,9 +2,19 @@
 region reflective with bounds), with uncertainty from the Jacobian.
 
 The fit works in normalised coordinates z = (value - x0) / scale (``Param.scale``), so one finite
-difference step suits every parameter.  Uncertainty: cov = s^2 c (J^T J)^-1 with s^2 = 2 cost /
-(m - n) and c = (1 + rho) / (1 - rho) the variance inflation of residuals with lag-one
-autocorrelation rho (a sliding-window residual is far from white).
+difference step suits every parameter.  Uncertainty: the larger of
+
+* the classical cov = s^2 c (J^T J)^-1 with s^2 = 2 cost / (m - n) and c = (1 + rho) / (1 - rho)
+  the variance inflation of residuals with lag-one autocorrelation rho, and
+* the cluster-robust (sandwich) cov = (J^T J)^-1 (sum_w J_w^T r_w r_w^T J_w) (J^T J)^-1 with the
+  replay windows as clusters (Liang and Zeger 1986; Cameron and Miller 2015), times the
+  small-sample factor G/(G-1) (m-1)/(m-n): within a window every residual carries the error of
+  the window's measured initial state, so the windows, not the samples, are the independent
+  units.
+
+Neither covers the bias of starting every window from a noisy measured state (errors in
+variables); docs/calibration.md reports how often the true value of a synthetic trial falls
+within the stated uncertainty.
 """
 
 from __future__ import annotations
@@ -146,6 +156,9 @@ def fit(
         std = sc * np.sqrt(np.clip(np.diag(cov), 0, None))
     else:  # the data do not determine the parameter(s)
         std = np.full(n, np.inf)
+    # the larger of the two: windows are the independent units, and 8-20 of them make a noisy
+    # sandwich that can come out below the inflated classical estimate
+    std = np.maximum(std, _cluster_std(J, r, _groups(windows, mask, prob.w), sc, n))
     if getattr(res, "plateau", None) is not None:
         std = np.maximum(np.nan_to_num(std, posinf=0.0), sc * res.plateau)
     fitted_active = unpack(free, boat, res.x)
@@ -157,6 +170,29 @@ def fit(
     return FitResult(
         list(fixed) + fitted_active, fitted, float(2 * res.cost), m, int(res.nfev), str(res.message)
     )
+
+
+def _groups(windows: Sequence[Window], mask: dict, weights: dict) -> np.ndarray:
+    """The window of every entry of the residual vector (same order as ``rsd.vector``)."""
+    win = np.concatenate([np.full(w.i1 - w.i0, j) for j, w in enumerate(windows)])
+    return np.concatenate([win[mask[c]] for c in weights])
+
+
+def _cluster_std(J: np.ndarray, r: np.ndarray, g: np.ndarray, sc: np.ndarray, n: int):
+    """Cluster-robust (sandwich) standard errors with the replay windows as clusters."""
+    H = J.T @ J
+    if np.linalg.cond(H) >= 1e12:
+        return np.full(n, np.inf)
+    Hi = np.linalg.inv(H)
+    ids = np.unique(g)
+    S = np.zeros((n, n))
+    for k in ids:
+        s = J[g == k].T @ r[g == k]
+        S += np.outer(s, s)
+    G, m = len(ids), len(r)
+    corr = G / max(1, G - 1) * (m - 1) / max(1, m - n)
+    cov = corr * Hi @ S @ Hi
+    return sc * np.sqrt(np.clip(np.diag(cov), 0, None))
 
 
 class _Res:

@@ -172,7 +172,7 @@ def write_boat(
     data = cfg_after.model_dump(mode="json", exclude_defaults=True)
     head = [
         f"# Calibrated from {boat_file} by `wakefield calibrate` on {source}.",
-        "# Changed by the calibration (value ± 1 sigma from the Jacobian of the fit):",
+        "# Changed by the calibration (value ± 1 sigma, cluster-robust, docs/calibration.md):",
     ]
     for e, v, s in fitted:
         for p, x, sx in zip(e.params, v, s, strict=True):
