@@ -60,6 +60,16 @@ thrusters:
     pwm_limits: [1100, 1900]
     time_constant: 0.0
     radius: 0.038
+windage:
+  # Above-water areas (estimated from the dimensions [BB] and photos: two pontoons and the deck
+  # with its electronics enclosure, about 0.3 m above the water): frontal 1.0 m x 0.2 m,
+  # lateral 1.2 m x 0.27 m.
+  A_F: 0.20
+  A_L: 0.32
+  L_oa: 1.2
+  s_H: 0.14
+  ref_point: [0.0, 0.0, 0.0125]  # midship at the box hull's waterline
+  coefficients: blendermann_small_boat
 mixer:
   type: differential
   thrusters: [left, right]

@@ -27,13 +27,16 @@ WINDOW = 3.0
 # up; each is well under the hidden value itself, so "effect off" can never pass.
 HIDDEN = {
     "current": ([0.2, -0.1], 0.05),  # m/s
+    "steady_wind": ([6.0, -4.0], 0.5),  # m/s (7.2 m/s: a moderate breeze)
     "actuator_lag": ([0.5], 0.15),  # s
     "deadband": ([110.0], 15.0),  # us (declared: 25; the ramps step 4-6 us per sample)
     "thrust_gain": ([0.7], 0.08),
     "thrust_asymmetry": ([0.15], 0.05),
     "payload": ([8.0], 3.0),  # kg on 15 kg
     "surge_linear_damping": ([20.0], 8.0),  # N s/m
+    "surge_quadratic_damping": ([10.0], 2.0),  # N s^2/m^2 (declared: 11.4)
     "yaw_linear_damping": ([10.0], 4.0),  # N m s
+    "sway_yaw_coupling": ([8.0], 1.5),  # N s
     "heading_offset": ([0.15], 0.03),  # rad
     "sensor_latency": ([0.4], 0.12),  # s
 }
@@ -85,6 +88,10 @@ def test_hidden_effect_is_found(name, tmp_path):
     assert first["name"] == name, [(e["name"], e["parameters"]) for e in added]
     got = np.array(list(first["parameters"].values()))
     assert np.all(np.abs(got - np.array(vals)) <= tol), (got, vals)
+    # the stated uncertainty is honest: the true value within 3.5 of it (the windows' noisy
+    # initial states bias the estimate a little, which no residual-based error bar sees)
+    sd = np.array(list(first["uncertainty"].values()))
+    assert np.all(np.abs(got - np.array(vals)) <= 3.5 * sd), (got, sd, vals)
     # near the noise level: within 30 % (+ a sensor resolution) of the true model's error on
     # the same validation data, for every channel, and below the error before calibration
     oracle = _oracle(boat, tmp_path / "val.csv", tmp_path / "map.yaml", hidden)

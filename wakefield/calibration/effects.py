@@ -4,8 +4,9 @@ Each effect is a real model term the simulator runs with, not a curve fit:
 
 * ``boat`` effects change the boat file (thrust tables, motor lag, dead band, mass, damping) and
   are written into ``boat_calibrated.yaml``;
-* ``environment`` effects are fields the boat moves through (a uniform water current, given to
-  ``PhysicsWorld.set_fields`` exactly as the water service would);
+* ``environment`` effects are fields the boat moves through (a uniform water current or a
+  steady wind, given to ``PhysicsWorld.set_fields`` exactly as the water and wind services
+  would);
 * ``sensor`` effects are properties of the measurement (a heading offset, a latency of the
   navigation data against the actuator log): they correct the measured trial, both the state the
   replay starts from and the data it is compared with.
@@ -58,6 +59,9 @@ class Effect:
     def current(self, p: np.ndarray) -> np.ndarray | None:
         return None
 
+    def wind(self, p: np.ndarray) -> np.ndarray | None:
+        return None
+
     def correct(self, data: dict[str, np.ndarray], t: np.ndarray, p: np.ndarray) -> dict:
         """Measured -> true (sensor effects)."""
         return data
@@ -85,6 +89,22 @@ class Current(Effect):
     params = (Param("east", "m/s", -1.5, 1.5, 0.1), Param("north", "m/s", -1.5, 1.5, 0.1))
 
     def current(self, p):
+        return np.array([p[0], p[1], 0.0])
+
+
+class SteadyWind(Effect):
+    name = "steady_wind"
+    kind = "environment"
+    description = (
+        "uniform steady wind (east, north, 10 m/s scale) acting on the hull's declared windage "
+        "(Fossen 2021 eqs. 10.11-10.16)"
+    )
+    params = (Param("east", "m/s", -15.0, 15.0, 1.0), Param("north", "m/s", -15.0, 15.0, 1.0))
+
+    def applies(self, boat):
+        return boat.windage is not None  # no windage declared: a wind could not push the boat
+
+    def wind(self, p):
         return np.array([p[0], p[1], 0.0])
 
 
@@ -160,14 +180,16 @@ class Payload(Effect):
         return cfg.model_copy(update={"mass": cfg.mass.model_copy(update=upd)})
 
 
-def _add_linear(cfg: Any, i: int, d: float) -> Any:
+def _add_linear(cfg: Any, i: int, d: float, j: int | None = None) -> Any:
+    """D_l[i, j] += d (``j`` None: the diagonal); an off-diagonal term makes D_l a 6x6 matrix."""
     h = cfg.hydrodynamics
     D = np.array(h.linear_damping, dtype=float)
-    if D.ndim == 1:
+    if D.ndim == 1 and j is None:
         D[i] += d
         new = tuple(float(x) for x in D)
     else:
-        D[i, i] += d
+        D = np.diag(D) if D.ndim == 1 else D
+        D[i, i if j is None else j] += d
         new = tuple(tuple(float(x) for x in row) for row in D)
     return cfg.model_copy(update={"hydrodynamics": h.model_copy(update={"linear_damping": new})})
 
@@ -190,6 +212,38 @@ class YawDamping(Effect):
 
     def boat(self, cfg, p):
         return _add_linear(cfg, 5, float(p[0]))
+
+
+class SurgeQuadraticDamping(Effect):
+    name = "surge_quadratic_damping"
+    description = "a missing quadratic surge drag term X_|u|u (N per (m/s)^2), Fossen 2021 eq. 6.70"
+    additive = True
+    params = (Param("X_uu", "N s^2/m^2", -5.0, 40.0, 1.0),)
+
+    def bounds(self, boat):
+        x = float(boat.hydrodynamics.quadratic_damping[0])
+        return np.array([-0.9 * x]), np.array([max(40.0, 4.0 * x)])
+
+    def boat(self, cfg, p):
+        h = cfg.hydrodynamics
+        d = list(h.quadratic_damping)
+        d[0] += float(p[0])
+        upd = {"quadratic_damping": tuple(d)}
+        return cfg.model_copy(update={"hydrodynamics": h.model_copy(update=upd)})
+
+
+class SwayYawCoupling(Effect):
+    name = "sway_yaw_coupling"
+    description = (
+        "linear sway-yaw coupling N_v: a yaw moment from sway velocity (Fossen 2021 eq. 6.70, "
+        "off-diagonal D_l[5, 1]; an asymmetric hull or keel, or a centre of lateral resistance "
+        "away from the body origin)"
+    )
+    additive = True
+    params = (Param("N_v", "N s", -30.0, 30.0, 1.0),)
+
+    def boat(self, cfg, p):
+        return _add_linear(cfg, 5, float(p[0]), j=1)
 
 
 def _rotate_uv(d: dict, ang: float) -> None:
@@ -265,13 +319,16 @@ class SensorLatency(Effect):
 
 CATALOG: tuple[Effect, ...] = (
     Current(),
+    SteadyWind(),
     ActuatorLag(),
     Deadband(),
     ThrustGain(),
     ThrustAsymmetry(),
     Payload(),
     SurgeDamping(),
+    SurgeQuadraticDamping(),
     YawDamping(),
+    SwayYawCoupling(),
     HeadingOffset(),
     SensorLatency(),
 )
@@ -307,3 +364,8 @@ def total_latency(active: Active) -> float:
 def total_current(active: Active) -> np.ndarray | None:
     cur = [c for e, p in active if (c := e.current(p)) is not None]
     return np.sum(cur, axis=0) if cur else None
+
+
+def total_wind(active: Active) -> np.ndarray | None:
+    w = [c for e, p in active if (c := e.wind(p)) is not None]
+    return np.sum(w, axis=0) if w else None

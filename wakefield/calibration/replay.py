@@ -19,7 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wakefield.calibration.effects import Active, apply_boat, total_current, total_latency
+from wakefield.calibration.effects import (
+    Active,
+    apply_boat,
+    total_current,
+    total_latency,
+    total_wind,
+)
 from wakefield.calibration.logs import Trial
 from wakefield.config.scenario import PhysicsConfig, StartPose
 
@@ -124,7 +130,7 @@ def simulate(
         dt=dt, field_rate_hz=rate, output_rate_hz=rate, publish_rate_hz=rate, control_rate_hz=rate
     )
     cfg = cfg.model_copy(update={"sensors": type(cfg.sensors)()})  # no simulated sensors
-    current = total_current(list(active))
+    current, wind = total_current(list(active)), total_wind(list(active))
     outs = []
     with PhysicsWorld(phys) as world:
         ids = []
@@ -141,9 +147,12 @@ def simulate(
             _init_lag(world.model(bid), trials[w.trial], w.i0)
             ids.append(bid)
             outs.append({k: np.full(w.i1 - w.i0, np.nan) for k in OUT})
-        if current is not None:
+        uniform = {k: v for k, v in (("water", current), ("wind", wind)) if v is not None}
+        if uniform:
             pts = world.field_points()
-            world.set_fields({"water": {"velocity": np.tile(current, (len(pts["water"]), 1))}}, 0.0)
+            world.set_fields(
+                {k: {"velocity": np.tile(v, (len(pts[k]), 1))} for k, v in uniform.items()}, 0.0
+            )
         names = [list(trials[w.trial].actuators) for w in windows]
         yaw_prev = [None] * len(windows)
         n_max = max(w.i1 - w.i0 for w in windows)
