@@ -29,6 +29,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from wakefield.config.loader import Strict
+from wakefield.models.compiled import CompiledCache
 
 _TWO_PI = 2.0 * math.pi
 
@@ -236,16 +237,7 @@ class _Compiled:
         return np.array((k * (cl * lx + cd * px), k * (cl * ly + cd * py), k * (cl * lz + cd * pz)))
 
 
-_CACHE: dict[int, _Compiled] = {}
-
-
-def _compiled(cfg: FoilConfig) -> _Compiled:
-    c = _CACHE.get(id(cfg))
-    if c is None or c.cfg is not cfg:
-        if len(_CACHE) > 4096:
-            _CACHE.clear()
-        c = _CACHE[id(cfg)] = _Compiled(cfg)
-    return c
+_compiled: CompiledCache[_Compiled] = CompiledCache(_Compiled)
 
 
 def lift_drag_coefficients(cfg: FoilConfig, alpha: float) -> tuple[float, float]:

@@ -28,6 +28,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator
 
 from wakefield.config.loader import Strict
+from wakefield.models.compiled import CompiledCache
 
 # Blendermann (1994) via Fossen (2021) Table 10.1 / MSS blendermann94.m:
 # [CD_t, CD_lAF(0) (bow wind), CD_lAF(pi) (stern wind), delta, kappa]
@@ -130,16 +131,7 @@ class _Compiled:
         self.ref = np.array(cfg.ref_point, dtype=float)
 
 
-_CACHE: dict[int, _Compiled] = {}
-
-
-def _compiled(cfg: WindageConfig) -> _Compiled:
-    c = _CACHE.get(id(cfg))
-    if c is None or c.cfg is not cfg:
-        if len(_CACHE) > 4096:
-            _CACHE.clear()
-        c = _CACHE[id(cfg)] = _Compiled(cfg)
-    return c
+_compiled: CompiledCache[_Compiled] = CompiledCache(_Compiled)
 
 
 def wind_coefficients(
