@@ -29,7 +29,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Literal, Protocol, Self
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -184,8 +184,51 @@ class ImuSynth:
 
 
 # -- PX4 -----------------------------------------------------------------------------------------
-class Px4Bridge:
+class _Bridge:
+    """What both simulator bridges share: one boat, its state box, the command publisher, the
+    lockstep stepper and one worker thread (``_run``) started by ``start`` and joined by
+    ``stop``."""
+
+    kind = ""
+
+    def __init__(
+        self,
+        boat_id: str,
+        box: StateBox,
+        publish: Callable[[str, dict], None],
+        stepper: Stepper,
+        mapping: OutputMap,
+        steps_per_frame: int,
+    ) -> None:
+        self.boat_id, self.box, self.publish, self.stepper = boat_id, box, publish, stepper
+        self.mapping = mapping
+        self.steps_per_frame = steps_per_frame
+        self.frames = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(
+            target=self._run, name=f"{self.kind}-{boat_id}", daemon=True
+        )
+
+    def start(self) -> Self:
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=3)
+        self._close()
+
+    def _run(self) -> None:  # pragma: no cover - every bridge has its own
+        raise NotImplementedError
+
+    def _close(self) -> None:  # pragma: no cover
+        pass
+
+
+class Px4Bridge(_Bridge):
     """Serve PX4's simulator interface for one boat on TCP ``port`` (lockstep)."""
+
+    kind = "px4"
 
     def __init__(
         self,
@@ -202,10 +245,9 @@ class Px4Bridge:
         steps_per_frame: int = 1,
         reply_timeout: float = 1.0,
     ) -> None:
-        self.boat_id, self.box, self.publish, self.stepper = boat_id, box, publish, stepper
-        self.geo, self.mapping = geo, mapping
+        super().__init__(boat_id, box, publish, stepper, mapping, steps_per_frame)
+        self.geo = geo
         self.gps_period = 1.0 / gps_rate_hz
-        self.steps_per_frame = steps_per_frame
         self.reply_timeout = reply_timeout
         self.srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self.srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -215,18 +257,9 @@ class Px4Bridge:
         self.port = self.srv.getsockname()[1]
         self.mav = M.MAVLink(None, srcSystem=1, srcComponent=M.MAV_COMP_ID_ALL)
         self.mav.robust_parsing = True
-        self.frames = 0
         self.connected = threading.Event()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f"px4-{boat_id}", daemon=True)
 
-    def start(self) -> Px4Bridge:
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=3)
+    def _close(self) -> None:
         self.srv.close()
 
     def _run(self) -> None:
@@ -347,8 +380,10 @@ class Px4Bridge:
 
 
 # -- ArduPilot JSON ------------------------------------------------------------------------------
-class ArduPilotJsonBridge:
+class ArduPilotJsonBridge(_Bridge):
     """ArduPilot SITL's JSON physics interface for one boat on UDP ``port`` (lockstep)."""
+
+    kind = "ardupilot"
 
     def __init__(
         self,
@@ -362,29 +397,18 @@ class ArduPilotJsonBridge:
         mapping: OutputMap = ARDUPILOT_DEFAULT,
         steps_per_frame: int = 1,
     ) -> None:
-        self.boat_id, self.box, self.publish, self.stepper = boat_id, box, publish, stepper
-        self.mapping = mapping
-        self.steps_per_frame = steps_per_frame
+        super().__init__(boat_id, box, publish, stepper, mapping, steps_per_frame)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         _bind(self.sock, bind, port, f"boat {boat_id}: ArduPilot JSON UDP")
         self.sock.settimeout(0.2)
         self.port = self.sock.getsockname()[1]
         self.last_frame: int | None = None
         self.last_reply: bytes | None = None
-        self.frames = 0
         self.bad = 0
         self.paused = False
         self.imu = ImuSynth()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=f"ardupilot-{boat_id}", daemon=True)
 
-    def start(self) -> ArduPilotJsonBridge:
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=3)
+    def _close(self) -> None:
         self.sock.close()
         if self.paused:
             try:
