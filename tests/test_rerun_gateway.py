@@ -138,12 +138,15 @@ def _wait_alive(session, key: str, proc: subprocess.Popen, timeout: float = 30.0
     raise AssertionError(f"no liveliness token {key} within {timeout} s")
 
 
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
+@pytest.fixture(scope="module", params=["save", "connect"])
+def recorded(request, tmp_path_factory):
     """Run ``wakefield serve rerun`` against a fake physics, stop it with SIGTERM like ``wakefield
-    run`` does; return (rrd path, published states)."""
-    tmp = tmp_path_factory.mktemp("rerun")
-    world = "viewertest"
+    run`` does; return (rrd path, published states).  ``save``: the gateway writes the .rrd;
+    ``connect``: it streams to a running Rerun viewer process (``rerun --save``, headless), which
+    writes what it received."""
+    mode = request.param
+    tmp = tmp_path_factory.mktemp(f"rerun_{mode}")
+    world = f"viewertest_{mode}"
     (tmp / "scenario.yaml").write_text(SCENARIO.format(world=world))
     (tmp / "boat.yaml").write_text(BOAT)
     load_scenario(tmp / "scenario.yaml")  # the file must validate before the gateway reads it
@@ -151,8 +154,19 @@ def recorded(tmp_path_factory):
     ep = f"tcp/127.0.0.1:{_free_port()}"
     published: dict[str, list[dict]] = {"alpha": [], "bravo": []}
     env = dict(os.environ, RERUN_TELEMETRY_ENABLED="false", PYTHONUNBUFFERED="1")
-    argv = [sys.executable, "-m", "wakefield", "serve", "rerun", str(tmp / "scenario.yaml"),
-            "--connect", ep, "--mode", "save", "--out", str(tmp), "--rate-hz", "10"]  # fmt: skip
+    argv = [sys.executable, "-m", "wakefield", "-v", "serve", "rerun", str(tmp / "scenario.yaml"),
+            "--connect", ep, "--mode", mode, "--out", str(tmp), "--rate-hz", "10"]  # fmt: skip
+    viewer = None
+    if mode == "connect":
+        vport = _free_port()
+        viewer = subprocess.Popen(
+            [service.rerun_cli_path(), "--bind", "127.0.0.1", "--port", str(vport),
+             "--save", str(tmp / "recording.rrd")],
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        _wait_port(vport, viewer)
+        argv += ["--url", f"rerun+http://127.0.0.1:{vport}/proxy"]
     with open_session(zenoh_config(listen=[ep])) as session:
         srv = serve_field(session, ShearCurrent(), keys=keys)
         srv_waves = serve_field(session, TravellingWave(), keys=keys)
@@ -161,9 +175,12 @@ def recorded(tmp_path_factory):
         try:
             _wait_alive(session, keys.alive("rerun"), proc)
             # the token comes as soon as the gateway is subscribed (states queue from then on);
-            # wait for the recording too, so that the field queries run while we publish
+            # wait for the recording to be open too, so that the field queries run while we
+            # publish
             deadline = time.monotonic() + 30
-            while not (tmp / "recording.rrd").exists() and time.monotonic() < deadline:
+            while "rerun gateway ready" not in (tmp / "gateway.log").read_text():
+                assert time.monotonic() < deadline, (tmp / "gateway.log").read_text()
+                assert proc.poll() is None, (tmp / "gateway.log").read_text()
                 time.sleep(0.05)
             time.sleep(0.3)
             pubs = {b: session.declare_publisher(keys.boat_state(b)) for b in published}
@@ -200,8 +217,27 @@ def recorded(tmp_path_factory):
             log.close()
             srv.close()
             srv_waves.close()
+            if viewer is not None:  # the viewer writes out what it received, then exits
+                viewer.send_signal(signal.SIGINT)
+                try:
+                    viewer.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    viewer.kill()
+                    viewer.wait()
     assert rc == 0, (tmp / "gateway.log").read_text()
     return tmp / "recording.rrd", published
+
+
+def _wait_port(port: int, proc: subprocess.Popen, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, f"the Rerun viewer exited with code {proc.returncode}"
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                return
+        except OSError:
+            time.sleep(0.1)
+    raise AssertionError(f"no Rerun viewer listening on port {port} after {timeout} s")
 
 
 def test_rrd_has_the_expected_entities(recorded):

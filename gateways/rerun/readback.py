@@ -23,7 +23,7 @@ def load_store(path: str | Path) -> rrc.ChunkStore:
 
 def entity_paths(path: str | Path) -> set[str]:
     """Every entity path that has data in the recording (``/world/boats/alpha`` ...)."""
-    store = rrc.RrdReader(Path(path)).store()
+    store = load_store(path)  # also reads a viewer's `--save` stream (no footer)
     out: set[str] = set()
     for col in store.schema():
         ep = getattr(col, "entity_path", None)

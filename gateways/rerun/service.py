@@ -405,7 +405,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of ``wakefield serve rerun`` (keyword arguments of :func:`main`)."""
     g = parser.add_argument_group("rerun")
     g.add_argument("--mode", choices=MODES, help="save an .rrd (default), serve, or connect")
-    g.add_argument("--out", dest="out_dir", type=Path, help="folder of recording.rrd (save)")
+    g.add_argument(
+        "--out",
+        dest="out_dir",
+        type=Path,
+        help="folder of recording.rrd (save) and rerun_stats.json (every mode)",
+    )
     g.add_argument("--url", help="viewer to connect to (connect), rerun+http://HOST:PORT/proxy")
     g.add_argument("--bind", help="address the gRPC server listens on (serve; 127.0.0.1)")
     g.add_argument("--port", type=int, help=f"gRPC port (serve; default {DEFAULT_PORT})")
@@ -495,9 +500,11 @@ def main(
         "cpu_s": time.process_time() - cpu0,  # after start-up (imports not counted)
         "cpu_total_s": time.process_time(),
     }
-    if mode == "save":
+    # next to the recording, or in the run folder when the recording is elsewhere
+    stats_dir = Path(where).parent if mode == "save" else (Path(out_dir) if out_dir else None)
+    if stats_dir is not None:
         try:
-            (Path(where).parent / STATS_NAME).write_text(json.dumps(stats, indent=2))
+            (stats_dir / STATS_NAME).write_text(json.dumps(stats, indent=2))
         except OSError as exc:  # the recording is what matters
             log.warning("could not write %s: %s", STATS_NAME, exc)
     log.info(
