@@ -61,6 +61,35 @@ def test_field_trial_speed_curve(name: str, cmd: dict, u_measured: float) -> Non
     assert np.all(np.abs([s.nu[1] for s in rec]) < 1e-3)  # straight ahead
 
 
+def test_thrust_falls_with_advance_speed_to_the_closed_form_terminal_speed() -> None:
+    # zero_thrust_speed V0: T = T0 (1 - V_a / V0 sqrt(T_max / T0)) along the thrust line, so the
+    # steady state T_h (1 - a U) = d U^2, a = cos(tilt) sqrt(T_max / T0) / V0, is a quadratic in U
+    base = _boat("differential")
+    V0 = 3.0
+    boat = base.model_copy(
+        update={"thrusters": [t.model_copy(update={"zero_thrust_speed": V0})
+                              for t in base.thrusters]}
+    )  # fmt: skip
+    with PhysicsWorld(PhysicsConfig(dt=0.002)) as w:
+        w.add_boat("b", boat, StartPose())
+        w.set_command("b", {"left": 1700, "right": 1700})
+        w.step(round(40.0 / 0.002))
+        m, s = w.model("b"), w.state("b")
+    th = m.thrusters[0]
+    T0 = th.thrust  # axial, at zero advance speed
+    T_h = sum(t.thrust * math.cos(t.tilt) for t in m.thrusters)
+    k_air = abs(wind_load(m.windage, np.array([-1.0, 0.0, 0.0]), 1.0, 1.225)[0])
+    d = m.hydro.d_q[0] + k_air
+    a = math.cos(th.tilt) * math.sqrt(th.t_max / T0) / V0
+    U = (-T_h * a + math.sqrt((T_h * a) ** 2 + 4 * d * T_h)) / (2 * d)
+    assert s.nu[0] == pytest.approx(U, rel=0.001)  # measured: 2.5e-5
+    assert U < 0.8 * math.sqrt(T_h / d)  # well below the bollard-pull model's 1.41 m/s
+    # the factor itself: none when still, none against the thrust's sense, none past V0
+    assert th.advance_factor(0.0) == 1.0 and th.advance_factor(-1.0) == 1.0
+    assert th.advance_factor(V0 * math.sqrt(T0 / th.t_max)) == pytest.approx(0.0, abs=1e-12)
+    assert th.advance_factor(10 * V0) == 0.0
+
+
 def test_differential_turns_on_the_spot() -> None:
     boat = _boat("differential")
     tc = boat.thrusters[0]

@@ -119,6 +119,10 @@ class ThrusterConfig(Strict):
     time_constant: float = Field(0.0, ge=0, description="first-order motor lag, s (0: none)")
     radius: float = Field(0.03, gt=0, description="propeller radius, m (for emergence)")
     azimuth_joint: str | None = None  # joint that turns the thrust about body z (rad)
+    # Thrust falls with the inflow along the thrust line (K_T linear in the advance ratio J,
+    # Fossen 2021 §9.1): the advance speed at which the full-throttle thrust would vanish, m/s.
+    # None: the table (bollard pull) holds at every speed.
+    zero_thrust_speed: float | None = Field(None, gt=0)
 
     @field_validator("table")
     @classmethod

@@ -275,6 +275,10 @@ class BoatModel:
                 z = pz + r20 * rx + r21 * ry + r22 * rz
                 ang = self.joint_pos[t.joint] if t.joint is not None else 0.0
                 e = t.immersion_factor(float(env.eta_thrusters[i]) - z)
+                if t.v0 is not None:  # thrust loss with the inflow (propulsion module)
+                    fluid = env.current if t.medium == "water" else env.wind
+                    v_t = v - fluid @ R + _cross(w, t.r)
+                    e *= t.advance_factor(float(v_t @ t.direction(ang)))
                 key = (t.thrust * e, ang)
                 if key != t.wrench_key:  # the wrench changes only with thrust, angle, immersion
                     f = key[0] * t.direction(ang)

@@ -9,6 +9,16 @@ Thrust of one thruster (body frame, N)::
     T' = (T_cmd - T) / tau                  motor lag, integrated exactly over one step
     F  = T * e(immersion) * d(azimuth + joint, tilt)
 
+With ``zero_thrust_speed`` V_0 the table is the bollard pull and the thrust falls with the
+advance speed V_a (the inflow along the thrust line, relative to the water or, for a fan, the
+air), from K_T = K_T0 (1 - J/J_0), J = V_a / (n D) and n proportional to sqrt(|T_table|)
+(Fossen 2021 §9.1)::
+
+    T = T_table (1 - V_a / V_0 sqrt(T_max / |T_table|))   clipped at 0, V_a in the thrust's sense
+
+(V_0 = n_max D J_0: the speed at which full throttle would give no thrust; T_max the table's
+largest |thrust|.)  Against the thrust's sense (reversing while moving ahead) the table holds.
+
 ``e`` is 1 for a propeller well under the local wave surface and 0 once its centre is a radius
 above it (linear in between); a fan (``medium: air``) is the other way round.  When the measured
 table is the horizontal thrust of a tilted propeller (``table_is_horizontal``) the axial thrust is
@@ -97,7 +107,9 @@ class Thruster:
         self.joint: str | None = cfg.azimuth_joint
         self.tau = float(cfg.time_constant)
         self.radius = float(cfg.radius)
-        self.thrust = 0.0  # current (lagged) axial thrust, N
+        self.thrust = 0.0  # current (lagged) axial thrust at zero advance speed, N
+        self.v0 = cfg.zero_thrust_speed
+        self.t_max = float(np.max(np.abs(self.curve.thrust))) if self.v0 else 0.0
         self._alpha = 1.0
         self._dt = -1.0
         self._dir_cache: tuple[float, np.ndarray] = (math.nan, np.zeros(3))
@@ -131,6 +143,14 @@ class Thruster:
                 self._dt = dt
             self.thrust += (target - self.thrust) * self._alpha
         return self.thrust
+
+    def advance_factor(self, v_a: float) -> float:
+        """Share of the bollard thrust left at advance speed ``v_a`` (m/s, along the thrust
+        direction: positive when the thruster moves the way it pushes)."""
+        T = self.thrust
+        if self.v0 is None or T == 0.0 or v_a * T <= 0.0:
+            return 1.0
+        return max(0.0, 1.0 - abs(v_a) / self.v0 * math.sqrt(self.t_max / abs(T)))
 
     def force(self, joint_angle: float, immersion: float) -> np.ndarray:
         """Body-frame force (3,) of the current thrust."""
