@@ -31,6 +31,7 @@ HIDDEN = {
     "actuator_lag": ([0.5], 0.15),  # s
     "deadband": ([110.0], 15.0),  # us (declared: 25; the ramps step 4-6 us per sample)
     "thrust_gain": ([0.7], 0.08),
+    "thrust_speed_loss": ([0.25], 0.02),  # s/m: full-throttle thrust gone at 4 m/s
     "thrust_asymmetry": ([0.15], 0.05),
     "payload": ([8.0], 3.0),  # kg on 15 kg
     "surge_linear_damping": ([20.0], 8.0),  # N s/m

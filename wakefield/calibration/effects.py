@@ -148,6 +148,23 @@ class ThrustGain(Effect):
         return _thrusters(cfg, lambda i, t: _scaled_table(t, float(p[0])))
 
 
+class ThrustSpeedLoss(Effect):
+    name = "thrust_speed_loss"
+    description = (
+        "propeller thrust falling with the advance speed (K_T linear in J, Fossen 2021 §9.1): "
+        "k = 1 / zero_thrust_speed, the bollard-pull table holding only at rest"
+    )
+    params = (Param("k", "s/m", 0.0, 1.0, 0.05),)
+
+    def x0(self, boat):
+        v0 = [t.zero_thrust_speed for t in boat.thrusters if t.zero_thrust_speed]
+        return np.array([float(np.mean([1.0 / v for v in v0])) if v0 else 0.0])
+
+    def boat(self, cfg, p):
+        v0 = 1.0 / float(p[0]) if p[0] > 1e-6 else None
+        return _thrusters(cfg, lambda i, t: t.model_copy(update={"zero_thrust_speed": v0}))
+
+
 class ThrustAsymmetry(Effect):
     name = "thrust_asymmetry"
     description = "the two propellers differ: first thruster's table x (1 + a), second's x (1 - a)"
@@ -323,6 +340,7 @@ CATALOG: tuple[Effect, ...] = (
     ActuatorLag(),
     Deadband(),
     ThrustGain(),
+    ThrustSpeedLoss(),
     ThrustAsymmetry(),
     Payload(),
     SurgeDamping(),
