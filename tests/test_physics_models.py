@@ -67,6 +67,20 @@ def test_quadratic_damping_law() -> None:
     assert tau[5] == pytest.approx(-2.0 * 0.25)
 
 
+def test_speed_damping_grows_with_forward_speed() -> None:
+    # N = -(N_r + N_|u|r |u|) r: a yaw damping that is lift, proportional to the speed (and the
+    # same for Y_|u|v); the per-element fast path of tau() agrees with the matrix form
+    h = Hydrodynamics([1.5, 3.0, 15, 0.5, 1.3, 0.7], [0, 30, 0, 0, 0, 8], [11.4, 40, 0, 0, 0, 5],
+                      [0, 12.0, 0, 0, 0, 6.0])  # fmt: skip
+    for u in (0.0, 1.0, -2.5):
+        nu = np.array([u, 0.3, 0.0, 0.0, 0.0, -0.4])
+        tau = h.damping(nu)
+        assert tau[5] == pytest.approx(-(8 + 6.0 * abs(u)) * -0.4 + 5 * 0.16)  # r < 0
+        assert tau[1] == pytest.approx(-(30 + 12.0 * abs(u)) * 0.3 - 40 * 0.09)
+        assert tau[0] == pytest.approx(-11.4 * abs(u) * u)  # no surge entry: d_s[0] = 0
+        np.testing.assert_allclose(h.tau(nu), h.coriolis(nu) + tau, rtol=1e-12, atol=1e-12)
+
+
 def test_thrust_table_deadband_and_reverse() -> None:
     c = ThrustCurve(
         [[1500, 0.0], [1553, 8.23], [1600, 8.965], [1700, 11.27]],

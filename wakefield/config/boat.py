@@ -87,13 +87,16 @@ class HydroConfig(Strict):
     """Added mass and damping about the CG, body frame (Fossen 2021 ch. 6), all >= 0:
     ``added_mass`` = (A11, A22, A33, A44, A55, A66) or a 6x6 matrix; ``linear_damping`` D_l
     diagonal or 6x6 (N/(m/s), N m/(rad/s)); ``quadratic_damping`` diagonal of D_n
-    (N/(m/s)^2, N m/(rad/s)^2)."""
+    (N/(m/s)^2, N m/(rad/s)^2); ``speed_damping`` d_s, times |u_r| (N/(m/s)^2, N m s/(m rad))."""
 
     added_mass: Vec6 | tuple[Vec6, Vec6, Vec6, Vec6, Vec6, Vec6] = (0, 0, 0, 0, 0, 0)
     linear_damping: Vec6 | tuple[Vec6, Vec6, Vec6, Vec6, Vec6, Vec6] = (0, 0, 0, 0, 0, 0)
     quadratic_damping: Vec6 = (0, 0, 0, 0, 0, 0)
+    # damping growing with the forward speed: -d_s |u_r| nu_r, the manoeuvring derivatives
+    # Y_|u|v, N_|u|r of a hull whose side force is lift (Fossen 2021 §6.4: N_r = U N_r')
+    speed_damping: Vec6 = (0, 0, 0, 0, 0, 0)
 
-    @field_validator("quadratic_damping")
+    @field_validator("quadratic_damping", "speed_damping")
     @classmethod
     def _nonneg(cls, v: Vec6) -> Vec6:
         if min(v) < 0:

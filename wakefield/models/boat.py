@@ -77,7 +77,9 @@ class BoatModel:
         # M_RB about the CG (Fossen 2021 eq. 3.44 with r_g = 0)
         self.M_RB = np.diag([self.mass] * 3 + list(self.inertia))
         h = cfg.hydrodynamics
-        self.hydro = Hydrodynamics(h.added_mass, h.linear_damping, h.quadratic_damping)
+        self.hydro = Hydrodynamics(
+            h.added_mass, h.linear_damping, h.quadratic_damping, h.speed_damping
+        )
         self.M = self.M_RB + self.hydro.M_A
         self.K = self.M_RB @ np.linalg.inv(self.M)
         self.L = np.eye(6) - self.K
