@@ -32,11 +32,13 @@ HIDDEN = {
     "deadband": ([110.0], 15.0),  # us (declared: 25; the ramps step 4-6 us per sample)
     "thrust_gain": ([0.7], 0.08),
     "thrust_speed_loss": ([0.25], 0.02),  # s/m: full-throttle thrust gone at 4 m/s
+    "reverse_thrust_gain": ([0.6], 0.03),
     "thrust_asymmetry": ([0.15], 0.05),
     "payload": ([8.0], 3.0),  # kg on 15 kg
     "surge_linear_damping": ([20.0], 8.0),  # N s/m
     "surge_quadratic_damping": ([10.0], 2.0),  # N s^2/m^2 (declared: 11.4)
     "yaw_linear_damping": ([10.0], 4.0),  # N m s
+    "yaw_speed_damping": ([6.0], 2.0),  # N s^2 (at 2 m/s as much as N_r = 12)
     "sway_yaw_coupling": ([8.0], 1.5),  # N s
     "heading_offset": ([0.15], 0.03),  # rad
     "sensor_latency": ([0.4], 0.12),  # s
@@ -44,10 +46,18 @@ HIDDEN = {
 FAST = {"current", "heading_offset", "thrust_asymmetry"}
 
 
-def _trials(tmp: Path, hidden):
+# effects that need manoeuvres the default programme does not make (persistent excitation)
+ASTERN = {"reverse_thrust_gain"}  # tight turns with one thruster astern
+
+
+def _trials(tmp: Path, hidden, astern: bool = False):
     boat = load_boat(BOAT)
-    train, _ = syn.generate(boat, syn.program(boat, 24.0, seed=1), hidden, seed=1, name="train")
-    val, _ = syn.generate(boat, syn.program(boat, 15.0, seed=2), hidden, seed=2, name="val")
+    train, _ = syn.generate(
+        boat, syn.program(boat, 24.0, seed=1, astern=astern), hidden, seed=1, name="train"
+    )
+    val, _ = syn.generate(
+        boat, syn.program(boat, 15.0, seed=2, astern=astern), hidden, seed=2, name="val"
+    )
     syn.write_tlog(train, tmp / "train.tlog")
     syn.write_csv(val, tmp / "val.csv")
     (tmp / "map.yaml").write_text(syn.CSV_MAPPING)
@@ -72,7 +82,7 @@ def test_catalog_is_covered():
 def test_hidden_effect_is_found(name, tmp_path):
     vals, tol = HIDDEN[name]
     hidden = [(BY_NAME[name], np.array(vals))]
-    boat = _trials(tmp_path, hidden)
+    boat = _trials(tmp_path, hidden, astern=name in ASTERN)
     rep = calibrate(
         BOAT,
         [tmp_path / "train.tlog"],

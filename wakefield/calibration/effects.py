@@ -148,6 +148,30 @@ class ThrustGain(Effect):
         return _thrusters(cfg, lambda i, t: _scaled_table(t, float(p[0])))
 
 
+class ReverseThrustGain(Effect):
+    name = "reverse_thrust_gain"
+    description = (
+        "the reverse branch of every thrust table scaled by one factor (a propeller pulls "
+        "differently astern; tables read off a chart or measured ahead only)"
+    )
+    params = (Param("gain", "-", 0.2, 2.0, 0.1),)
+
+    def applies(self, boat):
+        return any(th < 0 for t in boat.thrusters for _, th in t.table)
+
+    def x0(self, boat):
+        return np.array([1.0])
+
+    def boat(self, cfg, p):
+        g = float(p[0])
+        return _thrusters(
+            cfg,
+            lambda i, t: t.model_copy(
+                update={"table": [(pw, th * g if th < 0 else th) for pw, th in t.table]}
+            ),
+        )
+
+
 class ThrustSpeedLoss(Effect):
     name = "thrust_speed_loss"
     description = (
@@ -229,6 +253,24 @@ class YawDamping(Effect):
 
     def boat(self, cfg, p):
         return _add_linear(cfg, 5, float(p[0]))
+
+
+class YawSpeedDamping(Effect):
+    name = "yaw_speed_damping"
+    description = (
+        "a yaw damping that grows with the forward speed, N = -N_|u|r |u| r (the side force of "
+        "slender hulls or a keel is lift, proportional to the speed; Fossen 2021 §6.4)"
+    )
+    additive = True
+    params = (Param("N_ur", "N s^2", 0.0, 100.0, 1.0),)
+
+    def boat(self, cfg, p):
+        h = cfg.hydrodynamics
+        d = list(h.speed_damping)
+        d[5] += float(p[0])
+        return cfg.model_copy(
+            update={"hydrodynamics": h.model_copy(update={"speed_damping": tuple(d)})}
+        )
 
 
 class SurgeQuadraticDamping(Effect):
@@ -341,11 +383,13 @@ CATALOG: tuple[Effect, ...] = (
     Deadband(),
     ThrustGain(),
     ThrustSpeedLoss(),
+    ReverseThrustGain(),
     ThrustAsymmetry(),
     Payload(),
     SurgeDamping(),
     SurgeQuadraticDamping(),
     YawDamping(),
+    YawSpeedDamping(),
     SwayYawCoupling(),
     HeadingOffset(),
     SensorLatency(),

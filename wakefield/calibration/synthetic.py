@@ -31,9 +31,12 @@ class Program:
     actuators: dict[str, np.ndarray]
 
 
-def program(boat_cfg, duration: float, seed: int, rate_hz: float = 10.0) -> Program:
+def program(
+    boat_cfg, duration: float, seed: int, rate_hz: float = 10.0, *, astern: bool = False
+) -> Program:
     """Random pieces of 1.5-3.5 s of throttle and steering through the boat's mixer: cruising,
-    turns both ways and slow throttle ramps from neutral through the dead band."""
+    turns both ways and slow throttle ramps from neutral through the dead band; ``astern`` adds
+    tight turns (twin thrusters: one ahead, one astern), which a reverse-thrust effect needs."""
     from wakefield.models.boat import BoatModel
 
     rng = np.random.default_rng(seed)
@@ -44,7 +47,8 @@ def program(boat_cfg, duration: float, seed: int, rate_hz: float = 10.0) -> Prog
     piece = 0
     while i < len(t):
         n = int(rng.uniform(1.5, 3.5) * rate_hz)
-        mode = piece % 5
+        # astern: every other piece a tight turn, between the usual ones
+        mode = 5 if astern and piece % 2 else (piece // 2 if astern else piece) % 5
         if mode == 4:  # a slow throttle ramp from neutral through the dead band
             top = float(rng.uniform(0.35, 0.5))
             for k in range(n):
@@ -56,6 +60,9 @@ def program(boat_cfg, duration: float, seed: int, rate_hz: float = 10.0) -> Prog
         elif mode == 2:
             thr = float(rng.uniform(0.3, 0.6))
             st = float(rng.choice([-1, 1]) * rng.uniform(0.15, 0.3))
+        elif mode == 5:  # a tight turn: twin thrusters pull one ahead and one astern
+            thr = float(rng.uniform(0.0, 0.3))
+            st = float(rng.choice([-1, 1]) * rng.uniform(0.6, 0.9))
         else:
             thr, st = float(rng.uniform(0.4, 1.0)), float(rng.uniform(-0.08, 0.08))
         if piece == 0:
