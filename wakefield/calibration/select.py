@@ -104,6 +104,10 @@ def select(
             dbic = bic(rf, k_params + len(e.params)) - bic0
             vals, std = fr.fitted[-1][1], fr.fitted[-1][2]
             zscore = float(np.max(np.abs(vals - e.x0(boat)) / np.maximum(std, 1e-12)))
+            lo, hi = e.bounds(boat)
+            # a parameter that ran to its bound is not an estimate: the data want more than the
+            # effect allows, i.e. something else is missing
+            at_bound = bool(np.any(np.minimum(vals - lo, hi - vals) <= 1e-3 * (hi - lo)))
             rec[e.name].update(
                 {
                     "fitted": e.values(vals),
@@ -111,13 +115,14 @@ def select(
                     "held_out_gain": gain,
                     "delta_bic": dbic,
                     "z_score": zscore,
+                    "at_bound": at_bound,
                 }
             )
             log(
                 f"round {round_no}: {e.name} {e.values(vals)} held-out gain {gain:.3f}, "
                 f"dBIC {dbic:.1f}"
             )
-            if zscore > min_z:
+            if zscore > min_z and not at_bound:
                 tried.append((gain, dbic, e, fr, rf, rh))
         tried.sort(key=lambda s: -s[0])
         accepted = False
@@ -138,7 +143,8 @@ def select(
         if not accepted:
             sel.stopped = (
                 f"round {round_no}: no candidate lowers the held-out error by more "
-                f"than {min_gain:.0%} with a lower BIC and a significant parameter"
+                f"than {min_gain:.0%} with a lower BIC and a significant parameter inside its "
+                "bounds"
             )
             break
     if sel.accepted:
