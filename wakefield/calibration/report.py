@@ -90,16 +90,16 @@ def write_markdown(out: Path, report: dict[str, Any], plots: Sequence[str]) -> P
         "",
         "## Candidates",
         "",
-        "| effect | round | predicted gain | held-out gain | dBIC | accepted |",
-        "|---|---|---|---|---|---|",
+        "| effect | round | predicted gain | held-out gain | dBIC | z | accepted |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c in report["candidates"]:
-        hg = c.get("held_out_gain")
-        db = c.get("delta_bic")
+        hg, db, z = c.get("held_out_gain"), c.get("delta_bic"), c.get("z_score")
+        zs = "" if z is None else f"{z:.1f}" + (" (at a bound)" if c.get("at_bound") else "")
         lines.append(
             f"| {c['name']} | {c['round']} | {c['predicted_gain']:.3f} | "
             f"{'' if hg is None else f'{hg:.3f}'} | {'' if db is None else f'{db:.1f}'} | "
-            f"{'yes' if c['accepted'] else 'no'} |"
+            f"{zs} | {'yes' if c['accepted'] else 'no'} |"
         )
     lines += ["", f"Stopped: {report.get('stopped', '')}", "", "## What is left", ""]
     lines += [report.get("remaining", ""), ""]
