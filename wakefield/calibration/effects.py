@@ -78,8 +78,9 @@ def _thrusters(cfg: Any, fn) -> Any:
     return cfg.model_copy(update={"thrusters": [fn(i, t) for i, t in enumerate(cfg.thrusters)]})
 
 
-def _scaled_table(t: Any, k: float) -> Any:
-    return t.model_copy(update={"table": [(pw, th * k) for pw, th in t.table]})
+def _scaled_table(t: Any, k: float, astern_only: bool = False) -> Any:
+    rows = [(pw, th * k if th < 0 or not astern_only else th) for pw, th in t.table]
+    return t.model_copy(update={"table": rows})
 
 
 class Current(Effect):
@@ -163,13 +164,7 @@ class ReverseThrustGain(Effect):
         return np.array([1.0])
 
     def boat(self, cfg, p):
-        g = float(p[0])
-        return _thrusters(
-            cfg,
-            lambda i, t: t.model_copy(
-                update={"table": [(pw, th * g if th < 0 else th) for pw, th in t.table]}
-            ),
-        )
+        return _thrusters(cfg, lambda i, t: _scaled_table(t, float(p[0]), astern_only=True))
 
 
 class ThrustSpeedLoss(Effect):
@@ -235,6 +230,14 @@ def _add_linear(cfg: Any, i: int, d: float, j: int | None = None) -> Any:
     return cfg.model_copy(update={"hydrodynamics": h.model_copy(update={"linear_damping": new})})
 
 
+def _add_diagonal(cfg: Any, key: str, i: int, d: float) -> Any:
+    """hydrodynamics.<key>[i] += d for the six-value damping entries."""
+    h = cfg.hydrodynamics
+    vals = list(getattr(h, key))
+    vals[i] += d
+    return cfg.model_copy(update={"hydrodynamics": h.model_copy(update={key: tuple(vals)})})
+
+
 class SurgeDamping(Effect):
     name = "surge_linear_damping"
     description = "a missing linear surge damping term X_u (N per m/s), Fossen 2021 eq. 6.70"
@@ -265,12 +268,7 @@ class YawSpeedDamping(Effect):
     params = (Param("N_ur", "N s^2", 0.0, 100.0, 1.0),)
 
     def boat(self, cfg, p):
-        h = cfg.hydrodynamics
-        d = list(h.speed_damping)
-        d[5] += float(p[0])
-        return cfg.model_copy(
-            update={"hydrodynamics": h.model_copy(update={"speed_damping": tuple(d)})}
-        )
+        return _add_diagonal(cfg, "speed_damping", 5, float(p[0]))
 
 
 class SurgeQuadraticDamping(Effect):
@@ -284,11 +282,7 @@ class SurgeQuadraticDamping(Effect):
         return np.array([-0.9 * x]), np.array([max(40.0, 4.0 * x)])
 
     def boat(self, cfg, p):
-        h = cfg.hydrodynamics
-        d = list(h.quadratic_damping)
-        d[0] += float(p[0])
-        upd = {"quadratic_damping": tuple(d)}
-        return cfg.model_copy(update={"hydrodynamics": h.model_copy(update=upd)})
+        return _add_diagonal(cfg, "quadratic_damping", 0, float(p[0]))
 
 
 class SwayYawCoupling(Effect):
