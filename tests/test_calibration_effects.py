@@ -64,6 +64,20 @@ def _trials(tmp: Path, hidden, astern: bool = False):
     return boat
 
 
+def _calibrate(tmp: Path) -> dict:
+    """``calibrate`` on the trials of ``_trials``, not told which effect is hidden."""
+    return calibrate(
+        BOAT,
+        [tmp / "train.tlog"],
+        [tmp / "val.csv"],
+        out=tmp / "out",
+        mapping=tmp / "map.yaml",
+        window_s=WINDOW,
+        plots=False,
+        progress=False,
+    )
+
+
 def _oracle(boat, val_path: Path, mapping: Path, hidden) -> dict:
     """Validation error of the true model (hidden effect on) on the same noisy data."""
     tr = read_trial(val_path, ["left", "right"], mapping=mapping)
@@ -83,16 +97,7 @@ def test_hidden_effect_is_found(name, tmp_path):
     vals, tol = HIDDEN[name]
     hidden = [(BY_NAME[name], np.array(vals))]
     boat = _trials(tmp_path, hidden, astern=name in ASTERN)
-    rep = calibrate(
-        BOAT,
-        [tmp_path / "train.tlog"],
-        [tmp_path / "val.csv"],
-        out=tmp_path / "out",
-        mapping=tmp_path / "map.yaml",
-        window_s=WINDOW,
-        plots=False,
-        progress=False,
-    )
+    rep = _calibrate(tmp_path)
     added = rep["effects_added"]
     assert added, f"nothing added; candidates: {rep['candidates']}"
     first = min(added, key=lambda e: e["round"])
@@ -116,15 +121,6 @@ def test_hidden_effect_is_found(name, tmp_path):
 
 def test_no_hidden_effect_adds_nothing(tmp_path):
     _trials(tmp_path, [])
-    rep = calibrate(
-        BOAT,
-        [tmp_path / "train.tlog"],
-        [tmp_path / "val.csv"],
-        out=tmp_path / "out",
-        mapping=tmp_path / "map.yaml",
-        window_s=WINDOW,
-        plots=False,
-        progress=False,
-    )
+    rep = _calibrate(tmp_path)
     assert rep["effects_added"] == [], rep["effects_added"]
     assert rep["status"] == "done"
