@@ -19,6 +19,7 @@ something), and only boats pybullet owns pay for pybullet.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -89,6 +90,40 @@ class _Entry:
     battery: Battery | None = None
 
 
+def _copy_model(m: BoatModel) -> BoatModel:
+    """A boat's own copy of a force model built for another boat of the same file: the
+    constants (tables, elements, matrices) are shared, the per-boat state is its own (actuator
+    commands and joint angles, each thruster's motor state, each foil's last inflow, the last
+    forces); ``add_boats`` uses it instead of building the model again for every boat."""
+    c = copy.copy(m)
+    c.commands = dict(m.commands)
+    c.joint_pos = dict(m.joint_pos)
+    c.thrusters = []
+    for t in m.thrusters:
+        tc = copy.copy(t)
+        tc.wrench = t.wrench.copy()
+        c.thrusters.append(tc)
+    c.water_foils = [copy.copy(f) for f in m.water_foils]
+    c.air_foils = [copy.copy(f) for f in m.air_foils]
+    for f in c.water_foils + c.air_foils:
+        f.v_rel = f.v_rel.copy()
+    c.last_forces = {k: v.copy() for k, v in m.last_forces.items()}
+    return c
+
+
+def _thrust_many(curve: Any, pwm: np.ndarray) -> np.ndarray:
+    """``ThrustCurve.__call__`` (``models/propulsion.py``) on an array of commands."""
+    p = np.clip(pwm, curve.lo, curve.hi)
+    out = np.interp(p, curve.pwm, curve.thrust)
+    if not curve.has_reverse:
+        rev = p < curve.neutral
+        out[rev] = -curve.reverse_ratio * np.interp(
+            2.0 * curve.neutral - p[rev], curve.pwm, curve.thrust
+        )
+    out[np.abs(p - curve.neutral) <= curve.deadband] = 0.0
+    return out
+
+
 def _rotations(q: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotation matrices body -> world of quaternions (N, 4) [x, y, z, w]."""
     x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
@@ -146,6 +181,7 @@ class World:
         self._next_sensor_k = 1 << 62
         self._battery_every = max(1, round(BATTERY_PERIOD / self.dt))
         self._battery_k = 0  # step of the last battery update
+        self._rows_cache: dict[tuple[int, str], tuple[int, Any] | None] = {}  # set_commands
         self.nonfinite_samples: dict[str, int] = {}
 
     def _obstacles_arrays(self, obstacles: Sequence[Obstacle]) -> None:
@@ -196,6 +232,77 @@ class World:
         self._make_battery(e)
         self.place(boat_id, start)
 
+    def add_boats(
+        self,
+        boat_ids: Sequence[str],
+        boat: Any,
+        starts: Sequence[StartPose],
+        *,
+        nu: np.ndarray | None = None,
+        group: int = 0,
+    ) -> None:
+        """Add many boats of one boat file at once: the same boats, poses and velocities as
+        ``add_boat`` for each (then ``set_velocity`` with the rows of ``nu``, (N, 6) body-frame
+        velocities, when given), with the force model built once and copied, and the placement
+        done on all of them together (a replay of many windows adds thousands of boats)."""
+        ids = [str(b) for b in boat_ids]
+        starts = list(starts)
+        if len(starts) != len(ids):
+            raise ValueError(f"add_boats: {len(ids)} boat ids but {len(starts)} start poses")
+        clash = sorted({b for b in ids if b in self._index} | {b for b in ids if ids.count(b) > 1})
+        if clash:
+            raise ValueError(f"boat(s) {clash} exist already or are given twice")
+        n = len(ids)
+        if nu is not None:
+            nu = np.asarray(nu, dtype=float)
+            if nu.shape != (n, 6) or not np.all(np.isfinite(nu)):
+                raise ValueError(f"nu must be ({n}, 6) finite numbers, got shape {nu.shape}")
+        if n == 0:
+            return
+        cfg = self.cfg
+        proto = BoatModel(boat, g=cfg.g, rho_water=cfg.rho_water, rho_air=cfg.rho_air)
+        h = boat.hull
+        centre = np.array([h.x_center, 0.0, h.z_bottom + 0.5 * h.height]) - proto.r_g
+        shape = HullShape(
+            half=(0.5 * h.length, 0.5 * h.beam, 0.5 * h.height),
+            centre=tuple(float(x) for x in centre),
+            mass=proto.mass,
+            inertia=tuple(float(x) for x in proto.inertia),
+            restitution=h.restitution,
+            friction=h.friction,
+        )
+        first = len(self.fleet)
+        for k, (bid, start) in enumerate(zip(ids, starts, strict=True)):
+            model = proto if k == 0 else _copy_model(proto)
+            i = self.fleet.add(model, group)
+            self.space.add_boat(bid, shape, group)
+            e = _Entry(bid, i, boat, start, int(group), [])
+            self._entries.append(e)
+            self._index[bid] = i
+            self._make_sensors(e, schedule=False)
+            self._make_battery(e)
+        self._schedule_sensors()
+        self._contact = np.vstack([self._contact, np.zeros((n, 6))])
+        self._layout = None
+        # as place(): at rest at the equilibrium draft and trim, then the velocities
+        f = self.fleet
+        f.flush()
+        rows = np.arange(first, first + n)
+        z, phi, theta = proto.equilibrium
+        q = np.array([rpy_to_quat(phi, theta, math.radians(st.yaw_deg)) for st in starts])
+        R = _rotations(q)
+        r_g = proto.r_g
+        p_g = np.array([[st.x, st.y, 0.0] for st in starts]) + R @ r_g
+        p_g[:, 2] = z
+        if nu is None:
+            nu = np.zeros((n, 6))
+            nu[:, 0] = [st.u for st in starts]
+        ang = np.einsum("nij,nj->ni", R, nu[:, 3:])
+        lin = np.einsum("nij,nj->ni", R, nu[:, :3]) + np.cross(ang, R @ r_g)
+        f.q[rows], f.p_g[rows] = q, p_g
+        f.lin[rows], f.ang[rows] = lin, ang
+        f.lin_prev[rows], f.ang_prev[rows] = lin, ang
+
     def _make_battery(self, e: _Entry) -> None:
         cfg = getattr(e.cfg, "battery", None)
         e.battery = Battery(cfg) if cfg is not None else None
@@ -221,7 +328,7 @@ class World:
             delivered = {t.name: f * scale for t, f in zip(m.thrusters, thrust, strict=True)}
             a["thrust_scale"][e.index] = b.step(delivered, dt)
 
-    def _make_sensors(self, e: _Entry) -> None:
+    def _make_sensors(self, e: _Entry, schedule: bool = True) -> None:
         s, g = e.cfg.sensors, self.cfg.g
         e.sensors = []
         if s.gnss is not None:
@@ -233,7 +340,8 @@ class World:
         if s.laser is not None:
             rng = sensor_rng(self.seed, e.index, s.laser.name, s.laser.seed)
             e.sensors.append(("laser", Laser(s.laser, rng)))
-        self._schedule_sensors()
+        if schedule:
+            self._schedule_sensors()
 
     @property
     def _has_battery(self) -> bool:
@@ -336,6 +444,53 @@ class World:
         for k, name in enumerate(m.joints):
             if name in cmd:
                 f.jt_target[js.start + k] = m.commands[name]
+
+    def set_commands(
+        self, boat_ids: Sequence[str], names: Sequence[str], values: np.ndarray
+    ) -> None:
+        """``set_command`` for many boats at once: ``values[b, a]`` is the command of actuator
+        ``names[a]`` of boat ``boat_ids[b]`` (thrusters: PWM us; joints: rad), the others keep
+        theirs.  Every boat must have every named actuator.  The thrust tables are evaluated
+        together for the boats that share one (``add_boats``)."""
+        v = np.asarray(values, dtype=float)
+        names = list(names)
+        if v.shape != (len(boat_ids), len(names)):
+            raise ValueError(
+                f"set_commands: values must be ({len(boat_ids)}, {len(names)}), got {v.shape}"
+            )
+        if not np.all(np.isfinite(v)):
+            raise ValueError("set_commands: commands must be finite")
+        f = self.fleet
+        f.flush()
+        idx = [self._i(b) for b in boat_ids]
+        groups: dict[int, tuple[Any, list[int], list[float]]] = {}
+        for a_i, a in enumerate(names):
+            col = v[:, a_i].tolist()
+            for b, (i, x) in enumerate(zip(idx, col, strict=True)):
+                m = f.models[i]
+                row = self._thruster_row(i, a)
+                if row is None:  # a joint, or a name the boat lacks (set_command says which)
+                    self.set_command(boat_ids[b], {a: x})
+                    continue
+                r, curve = row
+                m.commands[a] = x
+                g = groups.setdefault(id(curve), (curve, [], []))
+                g[1].append(r)
+                g[2].append(x)
+        for curve, rows, xs in groups.values():
+            f.th_target[rows] = _thrust_many(curve, np.array(xs))
+
+    def _thruster_row(self, i: int, name: str) -> tuple[int, Any] | None:
+        """(row in the fleet's thruster arrays, thrust curve) of boat ``i``'s thruster
+        ``name``, or None when it has none of that name (cached)."""
+        cache = self._rows_cache
+        key = (i, name)
+        if key not in cache:
+            m = self.fleet.models[i]
+            t0 = int(self.fleet.arrays["t0"][i])
+            k = next((k for k, t in enumerate(m.thrusters) if t.name == name), None)
+            cache[key] = None if k is None else (t0 + k, m.thrusters[k].curve)
+        return cache[key]
 
     def mix(self, boat_id: str, throttle: float, steering: float) -> dict[str, float]:
         """The boat type's mixer: throttle, steering (-1..1, > 0 to port) -> actuator commands."""
