@@ -283,7 +283,9 @@ def test_every_parameter_has_a_physical_range():
         lo, hi = e.bounds(boat)
         assert np.all(lo < hi), e.name
         assert np.all((e.x0(boat) >= lo) & (e.x0(boat) <= hi)), e.name  # "off" is admissible
-        if e.name.endswith("damping") or e.name in ("actuator_lag", "sensor_latency", "deadband"):
+        if e.name.endswith("damping") or e.name in (
+            "actuator_lag", "sensor_latency", "deadband", "esc_startup"
+        ):  # fmt: skip
             assert np.all(lo >= 0.0), e.name  # a damping, a lag, a delay never below zero
         # the boat at either end of the range is still a physically admissible boat file
         for p in (lo, hi):
@@ -313,6 +315,23 @@ def test_effect_hooks():
     out = rl.commands(a, 0.1, np.array([1.0]))
     assert out["left"][5] == pytest.approx(1180.0) and out["left"][14] == pytest.approx(1900.0)
     assert np.all(out["right"] == 1500.0)
+    # an ESC start-up of 0.3 s: a 0.2 s pulse from rest gives nothing, a 0.5 s command loses
+    # its first 0.3 s, a step between two running commands passes whole, a reversal starts
+    # again; 0.25 s: the third sample runs for half of it, at the command giving half its thrust
+    es = BY_NAME["esc_startup"]
+    n = 1500.0
+    left = np.r_[[n] * 3, [1800.0] * 2, [n] * 3, [1800.0] * 5, [1900.0] * 2, [1200.0] * 5]
+    a = {"left": left, "right": np.full(len(left), n)}
+    out = es.commands(a, 0.1, np.array([0.3]), boat)["left"]
+    assert np.all(out[:8] == n)  # the pulse is gone
+    assert np.all(out[8:11] == n) and np.all(out[11:15] == left[11:15])  # 0.3 s lost, then whole
+    assert np.all(out[15:18] == n) and np.all(out[18:] == 1200.0)  # the reversal restarts
+    half = es.commands(a, 0.1, np.array([0.25]), boat)["left"]
+    pw, th = zip(*boat.thrusters[0].table, strict=True)
+    assert half[10] > n and np.interp(half[10], pw, th) == pytest.approx(
+        0.5 * np.interp(1800.0, pw, th), rel=1e-3
+    )
+    assert np.all(es.commands(a, 0.1, np.array([0.0]), boat)["left"] == left)
     # a thrust that fades with time: the table at 120 s is (1 - 2 k) of the declared one
     tr = syn.generate(boat, syn.program(boat, 5.0, seed=1), [], seed=1)[0]
     tr.t = tr.t + 115.0

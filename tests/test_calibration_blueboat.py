@@ -58,7 +58,8 @@ def test_mapping_matches_the_track(data_dir):
 @pytest.mark.slow
 def test_calibration_lowers_validation_error(data_dir, tmp_path):
     # a reduced version of docs/validation.md (the full one is benchmarks/bench_calibration.py
-    # --blueboat): the yaw-damping look-alike pair only, fitted on turns at speed and a spin
+    # --blueboat): the yaw-damping mechanism only, in its two forms, fitted on turns at speed
+    # and a spin (232, 228) and checked on a third design run (234)
     rep = calibrate(
         BOAT,
         [_run(data_dir, 232), _run(data_dir, 228)],
@@ -74,15 +75,23 @@ def test_calibration_lowers_validation_error(data_dir, tmp_path):
         progress=False,
     )
     # the declared yaw damping (N_r = 8 N m s, an estimate) is far too weak: either form of
-    # the missing damping removes more than half of the held-out error, and N_r comes out
-    # several times the estimate.  But a constant and a speed-proportional damping fit these
-    # runs about equally well: the pair is reported undecided and neither is added (the rule:
-    # an effect must beat its look-alike on held-out windows, docs/calibration.md §4)
-    und = {frozenset(u["pair"]): u for u in rep["undecided"]}
-    u = und[frozenset(("yaw_linear_damping", "yaw_speed_damping"))]
-    assert all(g > 0.5 for g in u["held_out_gain"].values()), u
-    assert u["values"]["yaw_linear_damping"]["N_r"] > 5 * 8.0, u
-    assert abs(u["t"]) < 2.0
-    assert rep["effects_added"] == []
+    # the missing damping removes more than half of the held-out error, N_r coming out several
+    # times the estimate.  The two are forms of one mechanism that these runs cannot tell apart
+    # (|t| < 2): the mechanism is added in the form with the best held-out score, and the
+    # report says the form is undecided (docs/calibration.md §4)
+    (form,) = rep["forms"]
+    assert form["mechanism"] == "yaw_damping" and form["form"] == "undecided", form
+    var = form["variants"]
+    assert set(var) == {"yaw_linear_damping", "yaw_speed_damping"}
+    assert all(v["held_out_gain"] > 0.5 for v in var.values()), var
+    assert var["yaw_linear_damping"]["values"]["N_r"] > 5 * 8.0, var
+    other = next(n for n in var if n != form["accepted"])
+    assert abs(var[other]["t"]) < 2.0
+    assert var[form["accepted"]]["held_out_gain"] >= var[other]["held_out_gain"]
+    added = rep["effects_added"]
+    assert [e["name"] for e in added] == [form["accepted"]] and added[0]["form"] == "undecided"
+    assert rep["undecided"] == []  # variants of one mechanism are not undecided look-alikes
+    # on the run not fitted the yaw rate and the heading are predicted better
     b, a = rep["before"]["validate"], rep["after"]["validate"]
-    assert a["r"]["rmse"] == pytest.approx(b["r"]["rmse"])  # nothing added: nothing changed
+    for c in ("r", "yaw"):
+        assert a[c]["rmse"] < b[c]["rmse"], c

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from wakefield.calibration import residuals as rsd
-from wakefield.calibration.effects import admissible, apply_boat
+from wakefield.calibration.effects import admissible, apply_boat, mechanism
 from wakefield.calibration.logs import Trial, read_trial
 from wakefield.calibration.replay import Counter, make_windows, simulate_many
 from wakefield.calibration.report import plot, write_boat, write_json, write_markdown
@@ -327,6 +327,7 @@ def calibrate(
             bar.close()
     report["after"] = {"train": a_train, "validate": a_val}
     gains = {s["name"]: s for s in sel.steps}
+    forms = {f["accepted"]: f for f in sel.forms}
     report["effects_added"] = [
         {
             "name": e.name,
@@ -343,11 +344,15 @@ def calibrate(
             "held_out_gain": gains.get(e.name, {}).get("held_out_gain"),
             "delta_bic": gains.get(e.name, {}).get("delta_bic"),
             "round": gains.get(e.name, {}).get("round"),
+            "mechanism": mechanism(e.name),
+            # "undecided": a variant of the same mechanism fits as well (report["forms"])
+            "form": forms[e.name]["form"] if e.name in forms else "only form",
         }
         for e, v, s in sel.fitted
     ]
     report["discrimination"] = sel.discrimination
     report["undecided"] = sel.undecided
+    report["forms"] = sel.forms
     report["candidates"] = sel.candidates
     report["stopped"] = sel.stopped
     report["convergence"] = sel.convergence

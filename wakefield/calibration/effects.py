@@ -54,6 +54,9 @@ class Effect:
     in_boat_file = True  # boat effects that the boat file can hold
     per_window = False  # the boat edit depends on the window (``window_boat``)
     kink = False  # the response has a kink at "off" (the score test probes both sides)
+    # the physical mechanism this effect is one functional form of (``MECHANISMS``); effects
+    # of one mechanism are its variants, not look-alikes of each other (``select.py``)
+    mechanism = ""
 
     def applies(self, boat: Any) -> bool:
         return True
@@ -71,8 +74,11 @@ class Effect:
         """The boat of one replay window starting at sample ``i0`` of ``trial``."""
         return cfg
 
-    def commands(self, acts: dict[str, np.ndarray], dt: float, p: np.ndarray) -> dict:
-        """Logged commands -> what the motors get (actuator effects)."""
+    def commands(
+        self, acts: dict[str, np.ndarray], dt: float, p: np.ndarray, boat: Any = None
+    ) -> dict:
+        """Logged commands -> what the motors get (actuator effects); ``boat``: the boat file
+        the commands drive (its thrusters' neutral, dead band and tables)."""
         return acts
 
     def current(self, p: np.ndarray) -> np.ndarray | None:
@@ -172,10 +178,14 @@ class ActuatorRateLimit(Effect):
             self._span = float(hi - lo)
         return bool(boat.thrusters)
 
-    def commands(self, acts, dt, p):
+    def commands(self, acts, dt, p, boat=None):
         if p[0] <= 1e-6:
             return acts
-        step = self._span / float(p[0]) * dt  # us per log sample
+        span = self._span
+        if boat is not None and boat.thrusters:
+            lo, hi = boat.thrusters[0].pwm_limits
+            span = float(hi - lo)
+        step = span / float(p[0]) * dt  # us per log sample
         out = {}
         for k, a in acts.items():
             a = np.asarray(a, dtype=float)
@@ -183,6 +193,72 @@ class ActuatorRateLimit(Effect):
             for i in range(1, len(a)):
                 y[i] = y[i - 1] + min(step, max(-step, a[i] - y[i - 1]))
             out[k] = y
+        return out
+
+
+def _effective_pwm(t: Any, pwm: np.ndarray, share: np.ndarray) -> np.ndarray:
+    """The command that gives ``share`` (0..1) of the table thrust of ``pwm`` over one held log
+    sample, on the same side of neutral: a motor running for part of a sample delivers that
+    part of the sample's impulse.  Inverted from the thruster's own curve (dead band and
+    table as the engine evaluates them)."""
+    from wakefield.models.propulsion import ThrustCurve
+
+    curve = ThrustCurve(
+        t.table, neutral=t.neutral_us, deadband=t.deadband_us, reverse_ratio=t.reverse_ratio,
+        pwm_limits=tuple(t.pwm_limits),
+    )  # fmt: skip
+    n, db = float(t.neutral_us), float(t.deadband_us)
+    lo, hi = (float(x) for x in t.pwm_limits)
+    out = np.array(pwm, dtype=float)
+    for side, (a, b) in ((1.0, (n + db, hi)), (-1.0, (n - db, lo))):
+        sel = (share > 0.0) & (share < 1.0) & (side * (out - n) > db)
+        if not sel.any() or abs(b - a) < 1e-9:
+            continue
+        grid = np.linspace(a, b, 401)[1:]  # outside the dead band, away from neutral
+        T = np.abs([curve(float(x)) for x in grid])  # grows away from neutral
+        want = share[sel] * np.abs([curve(float(x)) for x in out[sel]])
+        T = np.maximum.accumulate(T)
+        out[sel] = np.where(want <= T[0] * 1e-3, n, np.interp(want, T, grid))
+    out[share <= 0.0] = n
+    return out
+
+
+class EscStartup(Effect):
+    name = "esc_startup"
+    kind = "actuator"
+    description = (
+        "start-up of a sensorless ESC: a motor at rest (its command inside the dead band) or "
+        "reversing gives no thrust until its command has been outside the dead band, on one "
+        "side of neutral, for startup_time s (rotor alignment and open-loop spin-up before the "
+        "back-EMF can be sensed); a running motor follows the command at once"
+    )
+    # a T200 on a BLHeli_S ESC spins up from rest in about 0.1-0.3 s; 1 s would be a fault
+    params = (Param("startup_time", "s", 0.0, 1.0, 0.1),)
+    channels = ("u", "r", "yaw", "pos")
+
+    def applies(self, boat):
+        return bool(boat.thrusters)
+
+    def commands(self, acts, dt, p, boat=None):
+        S = float(p[0])
+        if S <= 1e-6 or boat is None:
+            return acts
+        by = {t.name: t for t in boat.thrusters}
+        out = dict(acts)
+        for k, a in acts.items():
+            t = by.get(k)
+            if t is None:
+                continue
+            a = np.asarray(a, dtype=float)
+            side = np.where(np.abs(a - t.neutral_us) > t.deadband_us, np.sign(a - t.neutral_us), 0)
+            run = np.zeros(len(a))  # time the motor has been driven on this side, sample start
+            for i in range(1, len(a)):
+                if side[i] != 0 and side[i] == side[i - 1]:
+                    run[i] = run[i - 1] + dt
+            # share of sample i during which the motor has started: it runs from run = S on
+            share = np.clip((run + dt - S) / dt, 0.0, 1.0)
+            share[side == 0] = 1.0  # at neutral: nothing to lose
+            out[k] = _effective_pwm(t, a, share) if np.any(share < 1.0) else a
         return out
 
 
@@ -379,6 +455,7 @@ def _set_diagonal(cfg: Any, key: str, i: int, value: float) -> Any:
 
 class SurgeDamping(Effect):
     name = "surge_linear_damping"
+    mechanism = "surge_damping"
     description = "linear surge damping X_u (N per m/s, the total), Fossen 2021 eq. 6.70"
     params = (Param("X_u", "N s/m", 0.0, 200.0, 5.0),)
     channels = ("u", "pos")
@@ -392,6 +469,7 @@ class SurgeDamping(Effect):
 
 class YawDamping(Effect):
     name = "yaw_linear_damping"
+    mechanism = "yaw_damping"
     description = "linear yaw damping N_r (N m per rad/s, the total)"
     params = (Param("N_r", "N m s", 0.0, 300.0, 2.0),)
     channels = ("r", "yaw")
@@ -405,6 +483,7 @@ class YawDamping(Effect):
 
 class YawSpeedDamping(Effect):
     name = "yaw_speed_damping"
+    mechanism = "yaw_damping"
     description = (
         "a yaw damping that grows with the forward speed, N = -N_|u|r |u| r (the side force of "
         "slender hulls or a keel is lift, proportional to the speed; Fossen 2021 §6.4); total"
@@ -421,6 +500,7 @@ class YawSpeedDamping(Effect):
 
 class SurgeQuadraticDamping(Effect):
     name = "surge_quadratic_damping"
+    mechanism = "surge_damping"
     description = "quadratic surge drag X_|u|u (N per (m/s)^2, the total), Fossen 2021 eq. 6.70"
     params = (Param("X_uu", "N s^2/m^2", 0.0, 60.0, 1.0),)
     channels = ("u", "pos")
@@ -602,6 +682,7 @@ CATALOG: tuple[Effect, ...] = (
     SteadyWind(),
     ActuatorLag(),
     ActuatorRateLimit(),
+    EscStartup(),
     Deadband(),
     ThrustGain(),
     ThrustSpeedLoss(),
@@ -639,6 +720,20 @@ LOOKALIKES: dict[frozenset, str] = {
     frozenset(("actuator_lag", "actuator_rate_limit")): (
         "a lag answers every step in the same time whatever its size; a rate limit passes small "
         "steps at once and turns large ones into ramps whose duration grows with the step"
+    ),
+    frozenset(("esc_startup", "actuator_lag")): (
+        "a lag smooths every command but keeps its impulse: a short pulse from rest still turns "
+        "the boat, later and softer; a start-up loses the first startup_time of every command "
+        "from rest, so a shorter pulse does nothing, and a running motor answers at once"
+    ),
+    frozenset(("esc_startup", "actuator_rate_limit")): (
+        "a slew limit ramps every large step, also between two running commands, for a time "
+        "that grows with the step; a start-up acts only from rest or on a reversal, for a fixed "
+        "time whatever the step, then passes the command whole"
+    ),
+    frozenset(("esc_startup", "deadband")): (
+        "a dead band removes small commands whatever their duration; a start-up removes short "
+        "commands from rest whatever their size"
     ),
     frozenset(("actuator_lag", "payload")): (
         "extra mass slows the response to every force, hull drag and current included; a motor "
@@ -715,6 +810,35 @@ LOOKALIKES: dict[frozenset, str] = {
         "side, ahead and astern"
     ),
 }
+
+# Mechanisms with more than one functional form in the catalog.  Variants of one mechanism are
+# not look-alikes of different mechanisms: when they all pass on their own and the data cannot
+# tell them apart, the mechanism is accepted in its best variant and its form reported
+# undecided (select.py; docs/calibration.md §4).  Every other effect is its own mechanism.
+MECHANISMS: dict[str, dict[str, str]] = {
+    "yaw_damping": {
+        "description": "the hull's resistance to turning (missing yaw damping)",
+        "decide": "slow turns and spins in place next to turns at speed: a constant N_r brakes "
+        "a spin in place as hard as a turn at speed, a speed-proportional N_|u|r hardly at all",
+    },
+    "surge_damping": {
+        "description": "the hull's resistance in surge (missing surge drag)",
+        "decide": "steady speeds at several throttles, slow and fast: a linear drag dominates "
+        "at low speed, a quadratic one at high speed",
+    },
+}
+
+
+def mechanism(name: str) -> str:
+    """The mechanism an effect is a form of (its own name when it is the only form)."""
+    e = BY_NAME.get(name)
+    return (e.mechanism if e is not None else "") or name
+
+
+def variants(name: str) -> list[str]:
+    """The other catalog effects of ``name``'s mechanism."""
+    m = mechanism(name)
+    return sorted(e.name for e in CATALOG if e.name != name and mechanism(e.name) == m)
 
 
 def lookalikes(name: str) -> list[str]:

@@ -5,7 +5,8 @@ shows (``docs/calibration.md``).
     python -m wakefield.calibration.figures --boat boats/blueboat.yaml --out docs/img
 
 The manoeuvre (20 s at 10 Hz): a throttle step from rest to 70 %, a turn to port, a small
-throttle step, a short astern pull, then idle.  All effects run as boats of one world.
+throttle step, a short astern pull, idle, and a 0.2 s opposed nudge from rest at 17 s.  All
+effects run as boats of one world.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ DEMO = {
     "sensor_latency": [0.6],
     "velocity_filter": [0.6],
     "actuator_rate_limit": [2.0],
+    "esc_startup": [0.4],
+    "deadband": [80.0],
     "payload": [15.0],
     "steady_wind": [-8.0, 0.0],
     "current": [-0.3, 0.0],
@@ -52,7 +55,8 @@ def manoeuvre(boat, duration: float = 20.0, t_start: float = 60.0) -> Trial:
     from wakefield.sim.world import World
 
     t = np.arange(0.0, duration + 1e-9, 0.1)
-    plan = [(0.0, 0.7, 0.0), (5.0, 0.5, 0.5), (9.0, 0.9, 0.0), (13.0, -0.4, 0.0), (15.0, 0.0, 0.0)]
+    plan = [(0.0, 0.7, 0.0), (5.0, 0.5, 0.5), (9.0, 0.9, 0.0), (13.0, -0.4, 0.0), (15.0, 0.0, 0.0),
+            (16.95, 0.0, 0.9), (17.15, 0.0, 0.0)]  # fmt: skip
     cfg = boat.model_copy(update={"sensors": type(boat.sensors)()})
     with World(PhysicsConfig(dt=0.01)) as w:
         w.add_boat("b", cfg, StartPose())

@@ -8,7 +8,9 @@ the picture (multi-step prediction error).
 Every window of every trial, and every *variant* of the model (a candidate effect at several
 parameter values: the columns of a finite-difference Jacobian), runs as one boat of ONE world,
 each far from the others (calm water and uniform fields make the offset irrelevant); the loop
-reads all boats at once through ``World.state()`` arrays.  Only ``World``'s public API is used.
+reads all boats at once through ``World.state()`` arrays and sets their commands at once
+(``World.set_commands``); boats of one boat file are added together (``World.add_boats``).
+Only ``World``'s public API is used.
 
 Commands are held between log samples (zero-order hold, as the autopilot does); the physics step
 is ``dt`` (0.02 s by default: the log is 10 Hz, the hull's planar dynamics are much slower than
@@ -150,6 +152,7 @@ def simulate_many(
     cmds: list[dict[str, np.ndarray]] = []
     env_rows: dict[str, list[np.ndarray]] = {"water": [], "wind": []}
     obs: list[tuple[Active, dict]] = []
+    pending: list[tuple[object, list]] = []  # (boat file, its boats) in world order
     with World(phys) as world:
         for vi, active in enumerate(variants):
             active = list(active)
@@ -168,7 +171,7 @@ def simulate_many(
                 a = {k: np.asarray(v, dtype=float) for k, v in tr.actuators.items()}
                 for e, p in active:
                     if e.kind == "actuator":
-                        a = e.commands(a, dt_log, p)
+                        a = e.commands(a, dt_log, p, cfg)
                 t_acts.append(a)
             cur = total_current(active)
             wnd = total_wind(active)
@@ -190,15 +193,13 @@ def simulate_many(
                         s0 = e.initial(s0, ctx, p)
                 bid = f"b{len(boats)}"
                 X = len(boats) * SPACING
-                world.add_boat(
-                    bid, wcfg, StartPose(x=s0["x"] + X, y=s0["y"], yaw_deg=math.degrees(s0["yaw"]))
-                )
-                world.set_velocity(bid, [s0["u"], s0["v"], 0.0, 0.0, 0.0, s0["r"]])
+                if not pending or pending[-1][0] is not wcfg:
+                    pending.append((wcfg, []))
                 # commands at true time t0 - L: log index i0 - m / n_sub (fractional)
-                k_start = w.i0 - m / n_sub
-                lag = _lag_thrust(world.model(bid), acts, dt_log, k_start)
-                if lag:
-                    world.set_actuator_state(bid, thrust=lag)
+                pending[-1][1].append(
+                    (bid, StartPose(x=s0["x"] + X, y=s0["y"], yaw_deg=math.degrees(s0["yaw"])),
+                     [s0["u"], s0["v"], 0.0, 0.0, 0.0, s0["r"]], acts, w.i0 - m / n_sub)
+                )  # fmt: skip
                 boats.append((vi, j))
                 phase.append(m % n_sub)
                 start_k.append(w.i0 + math.floor(-m / n_sub))
@@ -206,6 +207,13 @@ def simulate_many(
                 obs.append((active, ctx))
                 env_rows["water"].append(np.zeros(3) if cur is None else np.asarray(cur))
                 env_rows["wind"].append(np.zeros(3) if wnd is None else np.asarray(wnd))
+        for wcfg, group in pending:  # boats of one boat file at once
+            nu = np.array([g[2] for g in group])
+            world.add_boats([g[0] for g in group], wcfg, [g[1] for g in group], nu=nu)
+            for bid, _, _, acts, k_start in group:
+                lag = _lag_thrust(world.model(bid), acts, dt_log, k_start)
+                if lag:
+                    world.set_actuator_state(bid, thrust=lag)
         nb = len(boats)
         any_env = {k: np.any(np.array(v) != 0.0) for k, v in env_rows.items()}
         if any(any_env.values()):
@@ -223,17 +231,28 @@ def simulate_many(
         OUTk = {k: np.full((nb, n_max), np.nan) for k in OUT}
         yaw_prev = np.array([0.0] * nb)
         phases = np.array(phase)
-        names = [list(c) for c in cmds]
         yaw0 = np.array([obs[b][1]["meas0"]["yaw"] for b in range(nb)])
         offs = np.arange(nb) * SPACING
+        # every boat's commands as one (samples, actuators) matrix, shared by the windows of
+        # a trial under one variant
+        names = list(cmds[0])
+        mats: dict[int, np.ndarray] = {}
+        for c in cmds:
+            if list(c) != names:
+                raise ValueError("all trials of one replay must log the same actuators")
+            if id(c) not in mats:
+                mats[id(c)] = np.column_stack([np.asarray(c[a], dtype=float) for a in names])
+        mat_of = [mats[id(c)] for c in cmds]
+        last = np.array([len(mm) - 1 for mm in mat_of])
+        start_arr = np.array(start_k)
 
-        def command(b: int, k_log: int) -> None:
-            acts = cmds[b]
-            i = min(max(k_log, 0), len(acts[names[b][0]]) - 1)
-            world.set_command(ids[b], {a: float(acts[a][i]) for a in names[b]})
+        def command(bs: np.ndarray, k_log: np.ndarray) -> None:
+            """Each boat of ``bs`` gets the logged command of its sample ``k_log``."""
+            ii = np.clip(k_log, 0, last[bs]).tolist()
+            vals = np.array([mat_of[b][i] for b, i in zip(bs.tolist(), ii, strict=True)])
+            world.set_commands([ids[b] for b in bs.tolist()], names, vals)
 
-        for b in range(nb):  # the command in force at each boat's start
-            command(b, start_k[b])
+        command(np.arange(nb), start_arr)  # the command in force at each boat's start
         for k in range(n_max):
             st = world.state()
             alive = lens > k
@@ -259,10 +278,11 @@ def simulate_many(
                 if s > done:
                     world.step(s - done)
                     done = s
-                for b in np.flatnonzero(alive & (phases == s)):
-                    # phase 0: sample k's command from its first step; phase p: the next
-                    # sample's command from step p on (the latency's fraction of a sample)
-                    command(int(b), start_k[b] + k + (0 if s == 0 else 1))
+                bs = np.flatnonzero(alive & (phases == s))
+                # phase 0: sample k's command from its first step; phase p: the next
+                # sample's command from step p on (the latency's fraction of a sample)
+                if len(bs):
+                    command(bs, start_arr[bs] + k + (0 if s == 0 else 1))
             world.step(n_sub - done)
             Counter.boat_steps += n_sub * nb
     out: list[list[dict[str, np.ndarray]]] = [[None] * nw for _ in variants]  # type: ignore

@@ -94,9 +94,15 @@ def write_markdown(out: Path, report: dict[str, Any], plots: Sequence[str]) -> P
             f"{k} = {v:.4g} ± {e['uncertainty'][k]:.2g} {e['units'][k]}"
             for k, v in e["parameters"].items()
         )
+        gain = e.get("held_out_gain")
+        form = (
+            f" Form undecided: another form of `{e['mechanism']}` fits as well (below)."
+            if e.get("form") == "undecided"
+            else ""
+        )
         lines.append(
             f"- **{e['name']}** ({e['kind']}): {ps}; {e['description']}; held-out "
-            f"error removed {100 * e['held_out_gain']:.1f} %."
+            f"error removed {'-' if gain is None else f'{100 * gain:.1f} %'}.{form}"
         )
     lines += [
         "",
@@ -150,8 +156,44 @@ def write_markdown(out: Path, report: dict[str, Any], plots: Sequence[str]) -> P
     return p
 
 
+def _forms(report: dict[str, Any]) -> list[str]:
+    """Each accepted mechanism that has several forms in the catalog: every variant's fit."""
+    fs = report.get("forms") or []
+    if not fs:
+        return []
+    out = [
+        "## Forms of the accepted mechanisms",
+        "",
+        "Variants of one mechanism (functional forms of the same physical effect) are not "
+        "look-alikes of different mechanisms: when they cannot be told apart the mechanism is "
+        "accepted in the variant with the best held-out score and its form is undecided.",
+        "",
+    ]
+    for f in fs:
+        out.append(
+            f"**{f['mechanism']}** (round {f['round']}; {f['description']}): accepted as "
+            f"`{f['accepted']}`, form **{f['form']}**."
+        )
+        out += [
+            "",
+            "| variant | fitted (± 1 σ) | held-out gain | passes on its own | t against the "
+            "accepted |",
+            "|---|---|---|---|---|",
+        ]
+        for name, v in f["variants"].items():
+            vals = ", ".join(
+                f"{k} = {x:.3g} ± {v['uncertainty'].get(k, float('nan')):.2g}"
+                for k, x in v["values"].items()
+            )
+            ok = "yes" if v["passes_on_its_own"] else f"no ({v['refused_on_its_own']})"
+            t = "-" if "t" not in v else f"{v['t']:.1f}"
+            out.append(f"| {name} | {vals} | {100 * v['held_out_gain']:.1f} % | {ok} | {t} |")
+        out += ["", f"What would decide the form: {f['decide']}.", ""]
+    return out
+
+
 def _discrimination(report: dict[str, Any]) -> list[str]:
-    out = []
+    out = _forms(report)
     und = report.get("undecided") or []
     if und:
         out += [
@@ -171,8 +213,8 @@ def _discrimination(report: dict[str, Any]) -> list[str]:
                 f"{100 * u['held_out_gain'][b]:.1f} %): t = {u['t']:.1f}.  {u['evidence']}."
             )
         out.append("")
-    for d in report.get("discrimination") or []:
-        if not out:
+    for i, d in enumerate(report.get("discrimination") or []):
+        if i == 0:
             out += ["## Look-alikes of each accepted effect (held-out windows)", ""]
         ch = ", ".join(f"{g} t {t:.1f}" for g, t in d.get("channel_t", {}).items())
         out.append(f"**{d['name']}** (round {d['round']}): lower held-out error on {ch or '-'}")
@@ -186,9 +228,10 @@ def _discrimination(report: dict[str, Any]) -> list[str]:
                 out.append(f"| {la['lookalike']} | - | - | - | {la['note']} |")
                 continue
             vals = ", ".join(f"{k} = {v:.3g}" for k, v in la["lookalike_values"].items())
+            same = " (a variant of the same mechanism)" if la.get("same_mechanism") else ""
             out.append(
-                f"| {la['lookalike']} | {vals} | {100 * la['lookalike_held_out_gain']:.1f} % | "
-                f"{la['t']:.1f} | {la['evidence']} |"
+                f"| {la['lookalike']}{same} | {vals} | "
+                f"{100 * la['lookalike_held_out_gain']:.1f} % | {la['t']:.1f} | {la['evidence']} |"
             )
         out.append("")
     return out

@@ -19,7 +19,14 @@ The training windows are split alternately into fit windows and held-out windows
       t = mean / (sd / sqrt(G)) over the G held-out windows, is at least ``min_t_channel`` (1:
       the mean reduction exceeds its own standard error);
    d. it beats every fitted look-alike on the held-out windows by the same paired statistic
-      on the total (weighted, Huber) error, t >= ``min_t``.
+      on the total (weighted, Huber) error, t >= ``min_t``.  A look-alike that is a *variant of
+      the same mechanism* (``effects.MECHANISMS``: another functional form of the same physical
+      effect, e.g. a constant and a speed-proportional yaw damping) does not block it: when
+      the two cannot be told apart, the mechanism is accepted in the variant with the best
+      held-out score (the candidate, judged first because its held-out gain is highest) and the
+      report says the form is undecided, with each variant's fit, whether it passes on its own,
+      and the data that would decide (``Selection.forms``).  The form counts as decided only
+      when the candidate beats every variant with t >= ``min_t``.
 
 It stops when no candidate passes, when ``max_effects`` are in, or when the catalog is spent,
 and says which.  All accepted effects are then refitted together on every training window.
@@ -34,7 +41,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wakefield.calibration import residuals as rsd
-from wakefield.calibration.effects import Active, Effect, catalog_for, evidence, lookalikes
+from wakefield.calibration.effects import (
+    MECHANISMS,
+    Active,
+    Effect,
+    catalog_for,
+    evidence,
+    lookalikes,
+    mechanism,
+)
 from wakefield.calibration.fit import Problem, fit, huber, sensitivity, unpack
 from wakefield.calibration.logs import Trial
 from wakefield.calibration.replay import make_windows
@@ -113,8 +128,11 @@ class Selection:
     convergence: dict = field(default_factory=dict)
     refused: list[dict] = field(default_factory=list)
     round_values: Active = field(default_factory=list)  # before the joint refit
-    # look-alike pairs that both passed on their own but could not be told apart
+    # look-alike pairs (of different mechanisms) that could not be told apart: neither added
     undecided: list[dict] = field(default_factory=list)
+    # per accepted effect with variants of its mechanism among its look-alikes: each variant's
+    # fit and whether the form was decided (``form``: "decided" or "undecided")
+    forms: list[dict] = field(default_factory=list)
 
 
 def select(
@@ -257,23 +275,7 @@ def select(
                 break
             name = order[0]
             c = rec[name]
-            why = []
-            if c["held_out_gain"] <= min_gain:
-                why.append(f"held-out gain {c['held_out_gain']:.1%} <= {min_gain:.0%}")
-            if c["delta_bic"] >= 0:
-                why.append(f"BIC does not fall (dBIC {c['delta_bic']:+.1f})")
-            if c["z_score"] <= min_z:
-                why.append(f"not significant (z {c['z_score']:.1f} <= {min_z:g})")
-            if c["at_bound"]:
-                why.append("parameter at the edge of its physical range")
-            if c["convergence"].get("off_kept"):
-                why.append("its fit ended worse than the effect off")
-            bad_ch = [g for g, t in c["channel_t"].items() if not t >= min_t_channel]
-            if bad_ch:
-                why.append(
-                    "held-out error not lower beyond noise on "
-                    + ", ".join(f"{g} (t {c['channel_t'][g]:.1f})" for g in bad_ch)
-                )
+            why = _own_reasons(c, min_gain, min_z, min_t_channel)
             if why:  # refused on its own: its look-alikes need not be fitted
                 judged.add(name)
                 c.setdefault("refused", "; ".join(why))
@@ -309,6 +311,8 @@ def select(
                 continue
             judged.add(name)
             disc = []
+            form_variants = {}  # variants of name's mechanism compared with it
+            form_open = False  # some variant could not be told apart
             for other in lookalikes(name):
                 if other not in info:
                     disc.append({"lookalike": other, "fitted": False,
@@ -321,6 +325,7 @@ def select(
                 per = {
                     g: paired_t(info[other]["ws"][g], info[name]["ws"][g]) for g in CHANNEL_GROUPS
                 }
+                same = mechanism(other) == mechanism(name)
                 disc.append(
                     {
                         "lookalike": other,
@@ -330,8 +335,24 @@ def select(
                         "t": t,
                         "channel_t": per,
                         "evidence": evidence(name, other),
+                        "same_mechanism": same,
                     }
                 )
+                if same:
+                    # a variant of the same mechanism: another form of one physical effect.
+                    # It never blocks the mechanism; whether the form is decided is reported
+                    o_why = _own_reasons(oc, min_gain, min_z, min_t_channel)
+                    form_variants[other] = {
+                        "values": oc["fitted"],
+                        "uncertainty": oc["uncertainty"],
+                        "held_out_gain": oc["held_out_gain"],
+                        "passes_on_its_own": not o_why,
+                        "refused_on_its_own": "; ".join(o_why),
+                        "t": t,
+                    }
+                    if not t >= min_t:  # the form is decided only by a held-out win
+                        form_open = True
+                    continue
                 if not t >= min_t:
                     why.append(f"not told apart from {other} (t {t:.1f} < {min_t:g})")
                     pair = {name, other}
@@ -353,6 +374,27 @@ def select(
             if why:
                 c.setdefault("refused", "; ".join(why))
                 continue
+            if form_variants:
+                mech = mechanism(name)
+                c["form"] = {
+                    "round": round_no,
+                    "mechanism": mech,
+                    "description": MECHANISMS.get(mech, {}).get("description", ""),
+                    "accepted": name,
+                    "form": "undecided" if form_open else "decided",
+                    "variants": {
+                        name: {
+                            "values": c["fitted"],
+                            "uncertainty": c["uncertainty"],
+                            "held_out_gain": c["held_out_gain"],
+                            "passes_on_its_own": True,
+                            "refused_on_its_own": "",
+                        },
+                        **form_variants,
+                    },
+                    "min_t": min_t,
+                    "decide": MECHANISMS.get(mech, {}).get("decide", ""),
+                }
             accepted = name
             break
         if accepted is not None:
@@ -371,6 +413,8 @@ def select(
                 {"name": accepted, "round": round_no, "lookalikes": rec[accepted]["discrimination"],
                  "channel_t": rec[accepted]["channel_t"]}
             )  # fmt: skip
+            if "form" in rec[accepted]:
+                sel.forms.append(rec[accepted]["form"])
             k_params += len(e.params)
             pool = [p for p in pool if p is not e]
             r_fit, r_held = info[accepted]["rf"], info[accepted]["rh"]
@@ -415,6 +459,29 @@ def select(
     sel.convergence["worlds"] = prob.n_worlds
     sel.convergence["variants_replayed"] = prob.n_variants
     return sel
+
+
+def _own_reasons(c: dict, min_gain: float, min_z: float, min_t_channel: float) -> list[str]:
+    """Why a fitted candidate fails on its own (rules a-c of the module docstring); empty: it
+    passes on its own."""
+    why = []
+    if c["held_out_gain"] <= min_gain:
+        why.append(f"held-out gain {c['held_out_gain']:.1%} <= {min_gain:.0%}")
+    if c["delta_bic"] >= 0:
+        why.append(f"BIC does not fall (dBIC {c['delta_bic']:+.1f})")
+    if c["z_score"] <= min_z:
+        why.append(f"not significant (z {c['z_score']:.1f} <= {min_z:g})")
+    if c["at_bound"]:
+        why.append("parameter at the edge of its physical range")
+    if c["convergence"].get("off_kept"):
+        why.append("its fit ended worse than the effect off")
+    bad_ch = [g for g, t in c["channel_t"].items() if not t >= min_t_channel]
+    if bad_ch:
+        why.append(
+            "held-out error not lower beyond noise on "
+            + ", ".join(f"{g} (t {c['channel_t'][g]:.1f})" for g in bad_ch)
+        )
+    return why
 
 
 def _split_res(res: dict, n_fit_windows: int) -> tuple[dict, dict]:

@@ -75,12 +75,67 @@ def commands(boat_cfg: Any, duration: float, seed: int, log_hz: float = 10.0) ->
     return out
 
 
+def nudges(duration: float, seed: int, log_hz: float = 10.0) -> np.ndarray:
+    """(throttle, steering) per log tick of a boat handled at low speed, as a pilot moves it off
+    a dock: rests of 0.8-2 s, short opposed nudges from rest (0.1-0.3 s, steering 0.5-1 either
+    way), runs from rest at 40-90 % throttle stepped to another throttle while running, small
+    throttles near the dead band, and turns at speed."""
+    rng = np.random.default_rng(seed)
+    n = int(round(duration * log_hz)) + 1
+    out = np.zeros((n, 2))
+    i, piece = 0, 0
+    while i < n:
+        mode = piece % 6
+        if mode in (0, 2, 4):  # a rest, then a nudge from rest
+            i += int(rng.uniform(0.8, 2.0) * log_hz)
+            k = int(rng.integers(1, 4))
+            sgn = rng.choice([-1, 1])
+            out[i : i + k] = (rng.uniform(-0.1, 0.1), sgn * rng.uniform(0.5, 1.0))
+            i += k
+        elif mode == 1:  # a run from rest, stepped while running
+            i += int(rng.uniform(0.8, 1.5) * log_hz)
+            k1, k2 = (int(rng.uniform(1.5, 2.5) * log_hz) for _ in range(2))
+            out[i : i + k1] = (rng.uniform(0.4, 0.9), 0.0)
+            out[i + k1 : i + k1 + k2] = (rng.uniform(0.3, 1.0), rng.uniform(-0.1, 0.1))
+            i += k1 + k2
+        elif mode == 3:  # a small throttle near the dead band
+            k = int(rng.uniform(1.0, 2.0) * log_hz)
+            out[i : i + k] = (rng.uniform(0.05, 0.2), 0.0)
+            i += k
+        else:  # a turn at speed
+            k = int(rng.uniform(2.0, 3.0) * log_hz)
+            out[i : i + k] = (rng.uniform(0.5, 0.8), rng.choice([-1, 1]) * rng.uniform(0.2, 0.4))
+            i += k
+        piece += 1
+    return out[:n]
+
+
+def _esc(cmd: dict[str, float], boat_cfg: Any, on: dict[str, float], dt: float, S: float):
+    """What the motors get over one physics step from an ESC that needs ``S`` seconds of a
+    command on one side of neutral before a motor at rest (or reversing) spins up; ``on``
+    carries, per thruster, (side, time driven on it) from step to step."""
+    out = dict(cmd)
+    for t in boat_cfg.thrusters:
+        if t.name not in cmd:
+            continue
+        d = float(cmd[t.name]) - float(t.neutral_us)
+        side = 0.0 if abs(d) <= float(t.deadband_us) else math.copysign(1.0, d)
+        s0, run = on.get(t.name, (0.0, 0.0))
+        run = run if (side != 0.0 and side == s0) else 0.0
+        if side != 0.0 and run < S - 1e-9:
+            out[t.name] = float(t.neutral_us)  # still aligning and spinning up: no thrust
+        on[t.name] = (side, run + dt)
+    return out
+
+
 def generate(
     boat_cfg: Any,
     duration: float,
     out: str | Path,
     *,
     seed: int = 0,
+    program: np.ndarray | None = None,
+    esc_startup_s: float = 0.0,
     current: Sequence[float] | None = None,
     wind: tuple[float, float] | None = None,  # speed m/s, from (compass deg)
     waves: tuple[float, float] | None = (0.08, 2.0),  # hs m, tp s
@@ -95,12 +150,15 @@ def generate(
     the boat file's thrust tables are scaled by (1 - k t / 60) chunk by chunk (a new world per
     ``chunk_s``, the state carried over through the public API), a fading thrust the boat file
     cannot hold.  ``battery``: keep the boat file's battery (its voltage sag then fades the
-    thrust with the charge used)."""
+    thrust with the charge used).  ``program``: (throttle, steering) per log tick instead of
+    ``commands`` (e.g. ``nudges``).  ``esc_startup_s``: the ESCs need that long at a command
+    before a motor at rest spins up (``_esc``, applied at every physics step; the log holds the
+    commands the autopilot sent)."""
     from wakefield.config.scenario import load_scenario
     from wakefield.sim.simulation import Simulation
 
     pipe = pipeline or Pipeline()
-    cmds = commands(boat_cfg, duration, seed, pipe.log_hz)
+    cmds = commands(boat_cfg, duration, seed, pipe.log_hz) if program is None else program
     sensors = {
         "gnss": {"rate_hz": 5.0, "horizontal_std": gnss_std, "vertical_std": 0.05,
                  "velocity_std": 0.02, "seed": seed},
@@ -119,6 +177,7 @@ def generate(
     gnss: list[dict] = []
     imu: list[dict] = []
     state = None
+    esc_on: dict[str, tuple[float, float]] = {}
     chunk = max(1, int(round((chunk_s if thrust_fade_per_min else duration + 1) * pipe.log_hz)))
     for c0 in range(0, n_log, chunk):
         c1 = min(n_log, c0 + chunk)
@@ -147,7 +206,9 @@ def generate(
             "duration": float(duration) + 1.0,
             "origin": {"lat_deg": ORIGIN[0], "lon_deg": ORIGIN[1]},
             "physics": {"dt": dt, "field_rate_hz": 10, "output_rate_hz": pipe.log_hz,
-                        "publish_rate_hz": pipe.log_hz, "control_rate_hz": pipe.log_hz},
+                        "publish_rate_hz": pipe.log_hz,
+                        # the ESC model changes the motors' command within a log tick
+                        "control_rate_hz": 1.0 / dt if esc_startup_s else pipe.log_hz},
             "fields": fields,
             "boats": [{"id": "b", "boat": "boat.yaml", "start": {"x": 0.0, "y": 0.0}}],
         }  # fmt: skip
@@ -167,14 +228,18 @@ def generate(
                 rec["u"][k], rec["v"][k], rec["r"][k] = st.nu[0], st.nu[1], st.nu[5]
                 for a, v in cmd.items():
                     acts.setdefault(a, np.zeros(n_log))[k] = v
-                sim.set_command("b", cmd)
-                sim.step(n_sub)
+                if esc_startup_s:
+                    for _ in range(n_sub):
+                        sim.set_command("b", _esc(cmd, boat_cfg, esc_on, dt, esc_startup_s))
+                        sim.step(1)
+                else:
+                    sim.set_command("b", cmd)
+                    sim.step(n_sub)
                 for _, name, rd in sim.pop_sensor_readings():
                     rd = dict(rd, t=rd["t"] + t_off)
                     (gnss if name == "gnss" else imu).append(rd)
             st = sim.world.boat_state("b")
-            m = sim.world.model("b")
-            state = (st.position, st.rpy, st.nu, {t.name: t.thrust for t in m.thrusters})
+            state = (st.position, st.rpy, st.nu, sim.world.actuator_state("b")["thrust"])
     t = np.arange(n_log) / pipe.log_hz
     truth = Truth(t, rec["x"], rec["y"], np.unwrap(rec["yaw"]), rec["u"], rec["v"], rec["r"], acts)
     truth.path = write_tlog(Path(out), t, gnss, imu, acts, boat_cfg, pipe)
