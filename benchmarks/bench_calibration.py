@@ -1,6 +1,8 @@
 """Cost of the calibration: the replay's cost per boat-step against a bare ``World.step`` loop of
 the same boats (a ratio: this machine is shared and noisy), and the wall time of a whole
-``wakefield calibrate``.
+``wakefield calibrate``; with ``--blueboat`` the declared BlueBoat protocol of
+``docs/validation.md`` (fit on the eight design runs, validate on 220 and 221) and its wall time
+against the 2-minute goal.
 
     python benchmarks/bench_calibration.py             # replay cost + a short calibration
     python benchmarks/bench_calibration.py --blueboat  # + the 10 shared BlueBoat runs
@@ -40,13 +42,15 @@ def bare_step_cost(boat, n_boats: int, n_steps: int) -> float:
     """Seconds per boat-step of World.step alone (no replay bookkeeping)."""
     from wakefield.sim.world import World
 
-    cfg = boat.model_copy(update={"sensors": type(boat.sensors)()})
+    # as the replay runs them: no sensors, no battery
+    cfg = boat.model_copy(update={"sensors": type(boat.sensors)(), "battery": None})
     phys = PhysicsConfig(dt=0.02, field_rate_hz=10, output_rate_hz=10, publish_rate_hz=10,
                          control_rate_hz=10)  # fmt: skip
     with World(phys) as w:
         for j in range(n_boats):
             w.add_boat(f"b{j}", cfg, StartPose(x=5000.0 * j, u=1.0))
             w.set_command(f"b{j}", {"left": 1700.0, "right": 1650.0})
+        w.step(1)  # compiles the kernel (first use in the process), outside the timing
         t0 = time.perf_counter()
         w.step(n_steps)
         return (time.perf_counter() - t0) / (n_boats * n_steps)
@@ -61,17 +65,21 @@ def main() -> None:
     print("machine: 2 cores, shared with other jobs; figures are noisy, compare the ratios")
     boat = load_boat(BOAT)
     hidden = [(BY_NAME["current"], np.array([0.2, -0.1]))]
-    tr, _ = syn.generate(boat, syn.program(boat, 30.0, seed=1), hidden, seed=1)
-    wins = make_windows([tr], 3.0)
-    bare = bare_step_cost(boat, len(wins), 150)
+    long, _ = syn.generate(boat, syn.program(boat, 150.0, seed=1), hidden, seed=1)
+    wins = make_windows([long], 3.0)
+    variants = [[], hidden, [(BY_NAME["yaw_speed_damping"], np.array([50.0]))]]
+    bare = bare_step_cost(boat, len(wins) * len(variants), 150)
     s0 = Counter.boat_steps
     t0 = time.perf_counter()
-    simulate_many(boat, [tr], wins, [[], hidden], dt=0.02)
+    simulate_many(boat, [long], wins, variants, dt=0.02)
     per = (time.perf_counter() - t0) / (Counter.boat_steps - s0)
     print(
-        f"replay of {len(wins)} windows x 2 variants: {per * 1e6:.0f} us per boat-step; bare "
-        f"World.step of {len(wins)} boats: {bare * 1e6:.0f} us; ratio {per / bare:.2f}"
+        f"replay of {len(wins)} windows x {len(variants)} variants: {per * 1e6:.1f} us per "
+        f"boat-step (adding the boats, setting their commands and reading their state "
+        f"included); bare World.step of {len(wins) * len(variants)} boats: {bare * 1e6:.1f} us; "
+        f"ratio {per / bare:.2f}"
     )
+    tr, _ = syn.generate(boat, syn.program(boat, 30.0, seed=1), hidden, seed=1)
     with tempfile.TemporaryDirectory() as d:
         p = Path(d)
         val, _ = syn.generate(boat, syn.program(boat, 15.0, seed=2), hidden, seed=2)
@@ -115,7 +123,12 @@ def main() -> None:
         f"({wall / steps * 1e6:.0f} us each); at {ns.target_us:g} us per boat-step the replays "
         f"would take {steps * ns.target_us * 1e-6:.0f} s; report in {out}"
     )
-    print("effects:", [e["name"] for e in rep["effects_added"]])
+    print("effects:", [(e["name"], e["parameters"], e["form"]) for e in rep["effects_added"]])
+    for label, rows in rep.get("horizons", {}).items():
+        for m in ("declared", "final"):
+            st = rows[m]
+            print(f"  validation {label:9s} {m:8s} pos {st['pos']['rmse']:.3f} m, yaw rate "
+                  f"{st['r']['rmse']:.3f} rad/s, heading {st['yaw']['rmse']:.3f} rad")  # fmt: skip
 
 
 if __name__ == "__main__":

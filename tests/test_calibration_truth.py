@@ -135,7 +135,8 @@ def test_compass_deflected_by_the_motors(tmp_path):
     assert [e["name"] for e in rep["effects_added"]] == ["compass_thrust_deviation"]
     e = rep["effects_added"][0]
     c, sd = e["parameters"]["c"], e["uncertainty"]["c"]
-    # measured (per-boat world): c = 0.127 +- 0.008, 3.1 sigma under the truth: the uncertainty is
+    print("compass:", c, sd, rep["discrimination"][0]["lookalikes"])  # pytest -s
+    # measured: c = 0.130 +- 0.007, 2.9 sigma under the truth: the uncertainty is
     # too small (the error of every window's measured initial heading and the generator's
     # heading filter are not in it; docs/calibration.md §7).  The value itself within 20 %.
     assert abs(c - 0.15) <= 0.03 and sd < 0.2 * 0.15, (c, sd)
@@ -188,6 +189,7 @@ def test_two_forms_of_one_mechanism_the_data_cannot_tell_apart(tmp_path):
         progress=False,
     )
     (form,) = rep["forms"]
+    print("forms:", form)  # the figures quoted in docs/calibration.md §7 (pytest -s)
     assert form["mechanism"] == "yaw_damping" and form["form"] == "undecided", form
     var = form["variants"]
     acc = form["accepted"]
@@ -242,6 +244,7 @@ def test_esc_startup_found_and_its_lookalikes_rejected(tmp_path):
     )
     assert [e["name"] for e in rep["effects_added"]] == ["esc_startup"], rep["candidates"]
     e = rep["effects_added"][0]
+    print("esc_startup:", e["parameters"], e["uncertainty"], rep["discrimination"])  # pytest -s
     s, sd = e["parameters"]["startup_time"], e["uncertainty"]["startup_time"]
     # measured: 0.339 +- 0.005 s, 8 stated standard errors long: the log's 5 Hz GNSS held at
     # 10 Hz and the 25 Hz IMU make every response look later than it was (with nothing hidden
