@@ -79,6 +79,21 @@ def main() -> None:
         f"included); bare World.step of {len(wins) * len(variants)} boats: {bare * 1e6:.1f} us; "
         f"ratio {per / bare:.2f}"
     )
+    from wakefield.sim.world import World
+
+    cfg = boat.model_copy(update={"sensors": type(boat.sensors)(), "battery": None})
+    phys = PhysicsConfig(dt=0.02, field_rate_hz=10, output_rate_hz=10, publish_rate_hz=10,
+                         control_rate_hz=10)  # fmt: skip
+    n_add = len(wins) * len(variants)
+    with World(phys) as w:
+        t0 = time.perf_counter()
+        w.add_boats([f"b{j}" for j in range(n_add)], cfg,
+                    [StartPose(x=5000.0 * j) for j in range(n_add)])  # fmt: skip
+        add = (time.perf_counter() - t0) / n_add
+    print(
+        f"adding a boat (World.add_boats of {n_add}): {add * 1e3:.2f} ms, "
+        f"{add / 150 * 1e6:.1f} us per boat-step of a 3 s window"
+    )
     tr, _ = syn.generate(boat, syn.program(boat, 30.0, seed=1), hidden, seed=1)
     with tempfile.TemporaryDirectory() as d:
         p = Path(d)

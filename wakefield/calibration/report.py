@@ -199,8 +199,9 @@ def _discrimination(report: dict[str, Any]) -> list[str]:
         out += [
             "## Undecided look-alikes",
             "",
-            "Each of these passed every test on its own but the held-out windows could not "
-            "tell it from its look-alike (paired t below the threshold): neither was added.",
+            "The first of each pair passed every test on its own but the held-out windows "
+            "could not tell it from its look-alike of another mechanism (paired t below the "
+            "threshold): neither was added.",
             "",
         ]
         for u in und:
