@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from wakefield.calibration import residuals as rsd
-from wakefield.calibration.effects import admissible, apply_boat, mechanism
+from wakefield.calibration.effects import admissible, apply_boat, mechanism, variants
 from wakefield.calibration.logs import Trial, read_trial
 from wakefield.calibration.replay import Counter, make_windows, simulate_many
 from wakefield.calibration.report import plot, write_boat, write_json, write_markdown
@@ -345,8 +345,11 @@ def calibrate(
             "delta_bic": gains.get(e.name, {}).get("delta_bic"),
             "round": gains.get(e.name, {}).get("round"),
             "mechanism": mechanism(e.name),
-            # "undecided": a variant of the same mechanism fits as well (report["forms"])
-            "form": forms[e.name]["form"] if e.name in forms else "only form",
+            # "undecided": a variant of the same mechanism fits as well (report["forms"]);
+            # "not compared": its mechanism has other forms, none fitted when it was judged
+            "form": forms[e.name]["form"]
+            if e.name in forms
+            else ("not compared" if variants(e.name) else "only form"),
         }
         for e, v, s in sel.fitted
     ]
