@@ -12,6 +12,7 @@ from wakefield.config.scenario import LoadedScenario
 from wakefield.fields.registry import scenario_field
 from wakefield.keys import Keys
 from wakefield.transport import open_session, serve_field, zenoh_config
+from wakefield.transport.fields import limit_heap_growth
 
 log = logging.getLogger("wakefield.service")
 
@@ -41,14 +42,23 @@ def run_field_service(
     *,
     zenoh_args: dict[str, Any] | None = None,
     grid: Callable[[Any], Callable[[dict], dict]] | None = None,
+    chunked_grid: bool = False,
     stop: StopFlag | None = None,
 ) -> int:
-    """Build the scenario's ``kind`` field and serve it until SIGINT/SIGTERM.  Returns 0."""
+    """Build the scenario's ``kind`` field and serve it until SIGINT/SIGTERM.  Returns 0.
+
+    ``grid(field)`` makes the viewers' grid callable; with ``chunked_grid`` it gets the
+    server's chunked view of the field (its samples give way to the physics' queries), else the
+    field itself (the grid then holds the field for its whole computation)."""
     stop = stop or StopFlag()
+    limit_heap_growth()  # large queries give their memory back when done
     field = scenario_field(loaded, kind)
     keys = Keys(loaded.scenario.world)
     with open_session(zenoh_config(**(zenoh_args or {}))) as session:
-        server = serve_field(session, field, keys=keys, grid=grid(field) if grid else None)
+        if grid is not None and chunked_grid:
+            server = serve_field(session, field, keys=keys, grid_factory=grid)
+        else:
+            server = serve_field(session, field, keys=keys, grid=grid(field) if grid else None)
         token = session.liveliness().declare_token(keys.alive(kind))
         log.info("%s service ready: %s", kind, field.info().description)
         try:

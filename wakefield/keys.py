@@ -31,6 +31,10 @@ class Keys:
     def field_sample(self, kind: str) -> str:
         return f"{self.prefix}/fields/{kind}/sample"
 
+    def field_physics(self, kind: str) -> str:
+        """The physics' own lane: the request and reply of ``field_sample``, served first."""
+        return f"{self.prefix}/fields/{kind}/physics"
+
     def field_info(self, kind: str) -> str:
         return f"{self.prefix}/fields/{kind}/info"
 

@@ -23,4 +23,4 @@ def main(
     loaded: LoadedScenario, *, zenoh_args: dict[str, Any] | None = None, seed: int | None = None
 ) -> int:
     """Serve until SIGINT/SIGTERM (``seed`` is already applied to ``loaded`` by the CLI)."""
-    return run_field_service("water", loaded, zenoh_args=zenoh_args, grid=grid)
+    return run_field_service("water", loaded, zenoh_args=zenoh_args, chunked_grid=True, grid=grid)

@@ -25,4 +25,6 @@ def make_grid(field: Field) -> Callable[[dict], dict]:
 
 
 def main(loaded: LoadedScenario, *, zenoh_args: dict[str, Any] | None = None) -> int:
-    return run_field_service("wind", loaded, zenoh_args=zenoh_args, grid=make_grid)
+    return run_field_service(
+        "wind", loaded, zenoh_args=zenoh_args, chunked_grid=True, grid=make_grid
+    )
