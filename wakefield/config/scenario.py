@@ -12,14 +12,23 @@ import json
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from wakefield.config.loader import Strict, load_yaml, validate
 from wakefield.errors import ConfigError
 from wakefield.keys import check_name
 
+MAX_SEED = 2**63 - 1  # seeds feed numpy's SeedSequence: whole numbers >= 0
+MAX_DURATION_S = 1e7  # about 116 days of simulated time
 
-class GeoOrigin(Strict):
+
+class Finite(Strict):
+    """A scenario object whose numbers must be finite (no .nan, .inf in the file)."""
+
+    model_config = ConfigDict(**Strict.model_config, allow_inf_nan=False)
+
+
+class GeoOrigin(Finite):
     """Geodetic position of the world origin (WGS84)."""
 
     lat_deg: float = Field(0.0, ge=-90, le=90)
@@ -27,7 +36,7 @@ class GeoOrigin(Strict):
     alt_m: float = 0.0
 
 
-class DivergenceLimits(Strict):
+class DivergenceLimits(Finite):
     """The envelope a boat's state must stay in (``physics.limits``); outside it the run stops
     with an error naming the boat and the quantity.  Defaults are far beyond any small boat: the
     fastest USVs make about 25 m/s, and a hull spinning at 50 rad/s or 20 m off the water has
@@ -38,7 +47,7 @@ class DivergenceLimits(Strict):
     max_heave: float = Field(20.0, gt=0, description="|z| of the body origin, m")
 
 
-class PhysicsConfig(Strict):
+class PhysicsConfig(Finite):
     dt: float = Field(0.001, gt=0, le=0.02, description="physics step, s")
     field_rate_hz: float = Field(20.0, gt=0, le=1000, description="field queries per second")
     output_rate_hz: float = Field(10.0, gt=0, le=1000, description="trajectory rows per second")
@@ -64,7 +73,7 @@ class PhysicsConfig(Strict):
         return max(1, round(1.0 / (rate_hz * self.dt)))
 
 
-class Obstacle(Strict):
+class Obstacle(Finite):
     """A static obstacle.  ``cylinder``: vertical pillar; ``box``: quay wall or block."""
 
     name: str
@@ -84,14 +93,14 @@ class Obstacle(Strict):
         return self
 
 
-class StartPose(Strict):
+class StartPose(Finite):
     x: float = 0.0
     y: float = 0.0
     yaw_deg: float = 0.0  # counter-clockwise from east
     u: float = 0.0  # initial surge speed, m/s
 
 
-class ControllerConfig(Strict):
+class ControllerConfig(Finite):
     """The on-board controller of a boat in a scenario (see ``wakefield.control``).
 
     ``constant``: hold fixed actuator commands (``actuators``).  ``waypoints``: the seed's
@@ -118,7 +127,7 @@ class ControllerConfig(Strict):
         return v
 
 
-class BoatEntry(Strict):
+class BoatEntry(Finite):
     id: str
     boat: str  # path to a boat YAML, relative to the scenario file
     start: StartPose = StartPose()
@@ -130,12 +139,12 @@ class BoatEntry(Strict):
         return check_name(v, "boat id")
 
 
-class Scenario(Strict):
+class Scenario(Finite):
     name: str
     description: str = ""
     world: str = "default"
-    seed: int = 0
-    duration: float = Field(60.0, gt=0, description="s")
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    duration: float = Field(60.0, gt=0, le=MAX_DURATION_S, description="s")
     origin: GeoOrigin = GeoOrigin()
     physics: PhysicsConfig = PhysicsConfig()
     fields: dict[Literal["water", "wind", "waves"], list[dict[str, Any]]] = Field(
@@ -177,14 +186,25 @@ class LoadedScenario:
         return hashlib.sha256(blob).hexdigest()[:16]
 
     def with_overrides(self, *, seed: int | None = None, duration: float | None = None):
+        """The scenario with another seed or duration (command line), validated as in a file:
+        a ``ConfigError`` names ``--seed`` / ``--duration`` and the value."""
+        if seed is None and duration is None:
+            return self
         upd: dict[str, Any] = {}
         if seed is not None:
-            upd["seed"] = int(seed)
+            upd["seed"] = seed
         if duration is not None:
-            if duration <= 0:
-                raise ConfigError(str(self.path), "duration", "a positive number of seconds")
-            upd["duration"] = float(duration)
-        return LoadedScenario(self.scenario.model_copy(update=upd), self.path, self.raw)
+            upd["duration"] = duration
+        try:
+            sc = Scenario.model_validate({**self.scenario.model_dump(), **upd})
+        except ValidationError as exc:
+            key = str(exc.errors()[0]["loc"][0])
+            what = (f"a whole number in 0..{MAX_SEED}" if key == "seed"
+                    else f"a finite number of seconds in (0, {MAX_DURATION_S:g}]")  # fmt: skip
+            raise ConfigError(
+                str(self.path), f"--{key}", f"{what}, got {str(upd.get(key))[:40]}"
+            ) from None
+        return LoadedScenario(sc, self.path, self.raw)
 
 
 def load_scenario(path: str | Path) -> LoadedScenario:
