@@ -147,19 +147,22 @@ def long_run(tmp_path):
                 pass
 
 
-def test_a_crashing_service_fails_the_run_and_stops_the_others(long_run):
+def test_a_crashing_physics_fails_the_run_stops_the_others_and_keeps_the_summary(long_run):
     proc, out = long_run
     kids = _children_of(proc.pid)
-    water = next(c for c in kids if "serve water" in " ".join(c.cmdline()))
-    water.send_signal(signal.SIGKILL)
+    physics = next(c for c in kids if "serve physics" in " ".join(c.cmdline()))
+    physics.send_signal(signal.SIGKILL)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode != 0
-    assert "service 'water' exited" in err
+    assert proc.returncode == 3
+    assert "physics was killed by SIGKILL" in err
     gone, alive = psutil.wait_procs(kids, timeout=10)
     assert not alive, f"left behind: {alive}"
-    # what was computed before the crash is still readable
+    # what was computed before the crash is still readable, and the hub wrote the summary
     _, traj = read_traj(out / "trajectory.csv")
     assert traj.shape[0] > 1
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "failed" and "SIGKILL" in s["error"] and s["summary_by"] == "hub"
+    assert s["duration_s"] == pytest.approx(traj[-1, 0], abs=1e-6)  # rebuilt from the rows
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl_c", "sigterm"])

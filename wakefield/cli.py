@@ -15,6 +15,9 @@ from pathlib import Path
 
 from wakefield.errors import WakefieldError
 
+MAX_ERROR_LINE = 300  # characters of one error line (an error never echoes a whole input)
+MAX_ERROR_LINES = 20
+
 SERVICES = {
     "water": "services.water.service",
     "wind": "services.wind.service",
@@ -37,6 +40,7 @@ _GENERIC = {
     "connect",
     "listen",
     "zenoh_mode",
+    "public",
 }
 
 
@@ -65,7 +69,25 @@ def _zenoh_args(ns: argparse.Namespace) -> dict:
         out["listen"] = ns.listen
     if getattr(ns, "zenoh_mode", None):
         out["mode"] = ns.zenoh_mode
+    if getattr(ns, "public", False):
+        out["public"] = True
     return out
+
+
+def _check_listen(ns: argparse.Namespace) -> None:
+    """``serve`` listens on loopback unless ``--public`` says otherwise."""
+    import os
+
+    from wakefield.transport.session import check_loopback_listen, split_endpoints
+
+    if getattr(ns, "public", False):
+        return
+    if getattr(ns, "listen", None):
+        check_loopback_listen(ns.listen, where="--listen")
+    elif os.environ.get("WAKEFIELD_ZENOH_LISTEN"):
+        check_loopback_listen(
+            split_endpoints(os.environ["WAKEFIELD_ZENOH_LISTEN"]), where="WAKEFIELD_ZENOH_LISTEN"
+        )
 
 
 def _add_zenoh_flags(p: argparse.ArgumentParser) -> None:
@@ -74,6 +96,12 @@ def _add_zenoh_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--connect", action="append", metavar="ENDPOINT", help="e.g. tcp/127.0.0.1:7447")
     g.add_argument("--listen", action="append", metavar="ENDPOINT")
     g.add_argument("--zenoh-mode", dest="zenoh_mode", choices=["peer", "client", "router"])
+    g.add_argument(
+        "--public",
+        action="store_true",
+        help="listen beyond loopback (all interfaces, or --listen's) and scout by multicast; "
+        "without it a service listens on 127.0.0.1 only",
+    )
 
 
 def _cmd_run(ns: argparse.Namespace) -> int:
@@ -94,6 +122,8 @@ def _cmd_run(ns: argparse.Namespace) -> int:
         realtime=ns.realtime,
         progress=not ns.no_progress,
         plots=not ns.no_plots,
+        overwrite=ns.overwrite,
+        hang_timeout=ns.hang_timeout,
     )
     return run_scenario(opts)
 
@@ -104,6 +134,7 @@ def _cmd_serve(ns: argparse.Namespace) -> int:
 
     limit_blas_threads(1)  # small arrays: one BLAS thread is fastest (wakefield/threads.py)
 
+    _check_listen(ns)
     module = importlib.import_module(SERVICES[ns.service])
     loaded = load_scenario(ns.scenario).with_overrides(seed=ns.seed)
     kwargs = {k: v for k, v in vars(ns).items() if k not in _GENERIC and v is not None}
@@ -155,7 +186,17 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's)")
     p.add_argument("--seed", type=int, help="override the scenario's seed")
-    p.add_argument("--out", help="output folder (default runs/<timestamp>-<scenario>)")
+    p.add_argument("--out", help="output folder (default: a new runs/<timestamp>-<scenario>)")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace a previous run's outputs in --out"
+    )
+    p.add_argument(
+        "--hang-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="a service silent this long counts as hung (field services are restarted)",
+    )
     p.add_argument("--inproc", action="store_true", help="one process, no Zenoh")
     p.add_argument("--rerun", choices=["save", "serve", "connect"], help="stream to Rerun")
     p.add_argument("--mavlink", action="store_true", help="start the MAVLink gateway")
@@ -231,6 +272,18 @@ def _terminate(signum, frame) -> None:
     raise KeyboardInterrupt  # SIGTERM (kill, docker stop): the same clean stop as Ctrl-C
 
 
+def error_text(exc: BaseException | str) -> str:
+    """An error for the terminal: each line cut to ``MAX_ERROR_LINE`` characters, at most
+    ``MAX_ERROR_LINES`` lines (a service's log tail); a bad value is never echoed whole."""
+    lines = str(exc).splitlines() or [""]
+    out = []
+    for line in lines[:MAX_ERROR_LINES]:
+        out.append(line if len(line) <= MAX_ERROR_LINE else line[: MAX_ERROR_LINE - 3] + "...")
+    if len(lines) > MAX_ERROR_LINES:
+        out.append(f"... ({len(lines) - MAX_ERROR_LINES} more lines)")
+    return "\n".join(out)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser(argv)
     ns = ap.parse_args(argv)
@@ -239,10 +292,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.WARNING - 10 * min(ns.verbose, 2),
         format="%(asctime)s %(name)s %(levelname)s: %(message)s",
     )
+    from wakefield.transport.session import ZenohSettingsError
+
     try:
         return int(ns.func(ns) or 0)
-    except WakefieldError as exc:
-        print(f"wakefield: error: {exc}", file=sys.stderr)
+    except (WakefieldError, ZenohSettingsError) as exc:  # bad input: the file, key and value
+        print(f"wakefield: error: {error_text(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("wakefield: interrupted", file=sys.stderr)
@@ -250,3 +305,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
+    except Exception as exc:  # a bug, or the system (Zenoh, a full disk): one line, no trace
+        if ns.verbose:
+            raise
+        print(f"wakefield: error: {type(exc).__name__}: {error_text(exc).splitlines()[0]} "
+              "(-v shows the traceback)", file=sys.stderr)  # fmt: skip
+        return 1

@@ -5,6 +5,13 @@ no router, no Docker): one per field kind the scenario uses, the physics, and th
 for.  This process is the hub the peers connect to; it starts them, waits until each has declared
 its liveliness token, shows a progress bar from the clock, and stops every child on exit, on
 error and on Ctrl-C.  ``--inproc`` runs the same loop in this process without Zenoh.
+
+The hub also supervises the run (``docs/deploy.md``, "Fault tolerance"): a field service that
+dies or stops answering is killed and started again (a field is a pure function of points and
+time, so the physics' retried query gets the answer it would have had, and the trajectory does
+not change); a physics that dies or hangs ends the run, and the hub writes ``summary.json`` from
+the rows on disk.  Output folders are never shared: the default one is new, an ``--out`` that
+holds files is refused unless ``--overwrite`` replaces a previous run there.
 """
 
 from __future__ import annotations
@@ -17,9 +24,9 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
-from dataclasses import dataclass
-from datetime import UTC, datetime
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
@@ -29,6 +36,14 @@ from wakefield.config.scenario import LoadedScenario, load_scenario
 from wakefield.errors import ServiceError, WakefieldError
 from wakefield.fields.base import FIELD_KINDS
 from wakefield.keys import Keys
+from wakefield.outputs import (
+    OutLock,
+    OutputError,
+    prepare_out_dir,
+    summary_from_outputs,
+    unique_run_dir,
+    write_json_atomic,
+)
 
 
 @dataclass
@@ -45,11 +60,15 @@ class RunOptions:
     progress: bool = True
     plots: bool = True
     ready_timeout: float = 60.0
+    overwrite: bool = False  # replace a previous run's outputs in ``out``
+    hang_timeout: float = 10.0  # s without an answer before a service counts as hung
+    max_restarts: int = 5  # restarts of one field service before the run fails
+    extra: dict = field(default_factory=dict)  # room for options of other gateways
 
 
 def default_out_dir(name: str) -> Path:
-    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{stamp}-{name}"
+    """A new folder ``runs/<UTC time>-<name>`` (made here: two runs never share one)."""
+    return unique_run_dir(name)
 
 
 def progress_bar(total: float, name: str, enabled: bool) -> tqdm:
@@ -63,14 +82,13 @@ def progress_bar(total: float, name: str, enabled: bool) -> tqdm:
 
 def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> dict:
     """Run the scenario in this process; returns the summary."""
-    from wakefield.outputs import RunRecorder
+    from wakefield.outputs import RunRecorder, boat_actuator_names
     from wakefield.sim.simulation import Simulation, local_fields
 
     sc = loaded.scenario
     fields = local_fields(loaded)
     sim = Simulation(loaded, fields)
-    acts = {a for s in sim.states().values() for a in s.actuators}
-    rec = RunRecorder(out, loaded, actuator_names=acts, mode="inproc")
+    rec = RunRecorder(out, loaded, actuator_names=boat_actuator_names(loaded), mode="inproc")
     bar = progress_bar(sc.duration, sc.name, progress)
     status, error = "ok", None
 
@@ -91,20 +109,28 @@ def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> d
     except KeyboardInterrupt:
         status, error = "stopped", "interrupted"
         raise
-    except (WakefieldError, ValueError) as exc:
-        status, error = "failed", str(exc)
+    except Exception as exc:
+        status, error = "failed", _short(exc if isinstance(exc, WakefieldError | ValueError)
+                                         else f"{type(exc).__name__}: {exc}")  # fmt: skip
         raise
     finally:
         bar.close()
-        summary = rec.close(
-            status=status,
-            error=error,
-            field_queries=sim.field_queries,
-            field_query_time_s=sim.field_time,
-            field_info={k: f.info().to_dict() for k, f in fields.items()},
-        )
-        sim.close()
+        try:
+            summary = rec.close(
+                status=status,
+                error=error,
+                field_queries=sim.field_queries,
+                field_query_time_s=sim.field_time,
+                field_info={k: f.info().to_dict() for k, f in fields.items()},
+            )
+        finally:
+            sim.close()
     return summary
+
+
+def _short(text: object, limit: int = 500) -> str:
+    s = " ".join(str(text).split())
+    return s if len(s) <= limit else s[: limit - 3] + "..."
 
 
 # -- child processes ---------------------------------------------------------------------------
@@ -130,6 +156,7 @@ class Child:
     def __init__(self, name: str, argv: list[str], env: dict[str, str], log_dir: Path) -> None:
         self.name = name
         self.argv = argv
+        self.env = env
         self.log_path = log_dir / f"{name}.log"
         self._log = self.log_path.open("w")
         self.proc = subprocess.Popen(
@@ -140,6 +167,7 @@ class Child:
             stderr=subprocess.STDOUT,
             preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
         )
+        self.pids = [self.proc.pid]
 
     @property
     def pid(self) -> int:
@@ -155,10 +183,41 @@ class Child:
             return ""
         return "\n".join(lines[-n:])
 
-    def stop(self, timeout: float = 5.0) -> None:
+    def kill(self) -> None:
+        """SIGKILL (works on a stopped process too) and reap."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(10)
+
+    def restart(self, reason: str) -> None:
+        """Kill what is left of the process and start it again with the same command.  Call
+        from the main thread: the child's parent-death signal follows the starting thread."""
+        self.kill()
+        self._log.write(f"\n--- wakefield run: restarting {self.name}: {reason} ---\n")
+        self._log.flush()
+        self.proc = subprocess.Popen(
+            self.argv,
+            env=self.env,
+            stdin=subprocess.DEVNULL,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+        )
+        self.pids.append(self.proc.pid)
+
+    def terminate(self) -> None:
+        """SIGTERM, without waiting (``stop`` waits)."""
         if self.proc.poll() is None:
             try:
                 self.proc.send_signal(signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """SIGTERM, then SIGKILL after ``timeout`` s; closes the log."""
+        if self.proc.poll() is None:
+            self.terminate()
+            try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
@@ -166,18 +225,173 @@ class Child:
         self._log.close()
 
 
-def child_env(hub: str) -> dict[str, str]:
+_LOGIN_VARS = (
+    "WAKEFIELD_ZENOH_CONFIG", "WAKEFIELD_ZENOH_MODE", "WAKEFIELD_ZENOH_USER",
+    "WAKEFIELD_ZENOH_PASSWORD", "WAKEFIELD_ZENOH_PASSWORD_FILE", "WAKEFIELD_ZENOH_TLS_CA",
+    "WAKEFIELD_ZENOH_DICTIONARY_FILE",
+)  # fmt: skip
+
+
+def child_env(hub: str, login: dict[str, str] | None = None) -> dict[str, str]:
+    """The children's environment: the hub's endpoint, and the run's own login (``login``)."""
     env = dict(os.environ)
+    for k in _LOGIN_VARS:
+        env.pop(k, None)
     env["WAKEFIELD_ZENOH_CONNECT"] = hub
     env["WAKEFIELD_ZENOH_LISTEN"] = "tcp/127.0.0.1:0"
-    env.pop("WAKEFIELD_ZENOH_CONFIG", None)
+    env.update(login or {})
     env.setdefault("RERUN_TELEMETRY_ENABLED", "false")
     env["PYTHONUNBUFFERED"] = "1"
     return env
 
 
+CLIENT_CONFIG = "zenoh-client.json5"  # in <out>/logs while the run runs
+
+
+class RunLogin:
+    """A login of this run alone: every process of the run, and no other, joins its Zenoh
+    network (user ``run`` with a random password, checked against a file only this user can
+    read; the children get it in their environment)."""
+
+    def __init__(self) -> None:
+        import secrets
+        import tempfile
+
+        self.dir = Path(tempfile.mkdtemp(prefix="wakefield-run-"))  # mode 0700
+        self.password = secrets.token_urlsafe(24)
+        self.dictionary = self.dir / "logins.txt"
+        fd = os.open(self.dictionary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(f"run:{self.password}\n")
+
+    @property
+    def env(self) -> dict[str, str]:
+        return {
+            "WAKEFIELD_ZENOH_USER": "run",
+            "WAKEFIELD_ZENOH_PASSWORD": self.password,
+            "WAKEFIELD_ZENOH_DICTIONARY_FILE": str(self.dictionary),
+        }
+
+    def write_client_config(self, path: Path, hub: str) -> None:
+        """A Zenoh config (json5) that joins this run, readable by this user alone: for a
+        controller or a viewer of one's own (``zenoh_config(config_file=...)``)."""
+        conf = {
+            "mode": "peer",
+            "connect": {"endpoints": [hub]},
+            "listen": {"endpoints": ["tcp/127.0.0.1:0"]},
+            "scouting": {"multicast": {"enabled": False}},
+            "transport": {"auth": {"usrpwd": {"user": "run", "password": self.password,
+                                              "dictionary_file": str(self.dictionary)}}},
+        }  # fmt: skip
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as fh:
+            fh.write("// joins one `wakefield run` while it runs (removed at its end)\n")
+            fh.write(json.dumps(conf, indent=2) + "\n")
+        self.client_config = path
+
+    def close(self) -> None:
+        import shutil
+
+        shutil.rmtree(self.dir, ignore_errors=True)
+        path = getattr(self, "client_config", None)
+        if path is not None:
+            Path(path).unlink(missing_ok=True)
+
+
+class Prober:
+    """Asks each supervised service, in a thread of its own, whether it answers (field
+    services: ``info``; the physics: ``sim/status``), and keeps when each last did."""
+
+    def __init__(self, session, keys: Keys, period: float = 0.5, timeout: float = 1.0) -> None:
+        self.session = session
+        self.keys = keys
+        self.period = period
+        self.timeout = timeout
+        self.targets: dict[str, str] = {}  # service -> key it answers on
+        self.last_ok: dict[str, float] = {}  # service -> monotonic time of its last answer
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="wakefield-prober", daemon=True)
+        self._thread.start()
+
+    def watch(self, name: str, key: str) -> None:
+        with self._lock:
+            self.targets[name] = key
+            self.last_ok.pop(name, None)  # hung only once it has answered (after a start)
+
+    def silent_for(self, name: str) -> float:
+        """Seconds since the service last answered (0 if it never has since its start)."""
+        with self._lock:
+            t = self.last_ok.get(name)
+        return 0.0 if t is None else time.monotonic() - t
+
+    def _loop(self) -> None:
+        while not self._stop.wait(self.period):
+            with self._lock:
+                targets = dict(self.targets)
+            for name, key in targets.items():
+                try:
+                    ok = any(r.ok is not None for r in self.session.get(key, timeout=self.timeout))
+                except Exception:
+                    ok = False
+                if ok:
+                    with self._lock:
+                        if self.targets.get(name) == key:
+                            self.last_ok[name] = time.monotonic()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+
+
+@dataclass
+class Supervision:
+    """What the hub saw of a run: restarts of field services, and how the physics ended."""
+
+    restarts: list[dict] = field(default_factory=list)
+    physics_code: int | None = None
+    physics_hung: bool = False
+    clock_t: float = 0.0
+
+
+def _signal_name(code: int) -> str:
+    try:
+        return signal.Signals(-code).name
+    except ValueError:
+        return f"signal {-code}"
+
+
 def run_services(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
-    """Run the scenario with every service in its own process; returns the summary."""
+    """Run the scenario with every service in its own process; returns the summary (written
+    also when the run fails or is interrupted)."""
+    login = RunLogin()
+    sup = Supervision()
+    children: list[Child] = []
+    t_wall = time.perf_counter()
+    status, error = "failed", None
+    try:
+        _start_and_supervise(loaded, out, opts, login, sup, children)
+        status = "ok"
+    except KeyboardInterrupt:
+        status, error = "stopped", "interrupted"
+        raise
+    except WakefieldError as exc:
+        error = str(exc)
+        raise
+    finally:
+        login.close()
+        summary = _finish_summary(loaded, out, children, sup, status, error, t_wall)
+    return summary
+
+
+def _start_and_supervise(
+    loaded: LoadedScenario,
+    out: Path,
+    opts: RunOptions,
+    login: RunLogin,
+    sup: Supervision,
+    children: list[Child],
+) -> None:
     from wakefield.transport import open_session, zenoh_config
 
     sc = loaded.scenario
@@ -185,14 +399,14 @@ def run_services(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
     log_dir = out / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     hub = f"tcp/127.0.0.1:{free_port()}"
-    env = child_env(hub)
+    env = child_env(hub, login.env)
     base = [sys.executable, "-m", "wakefield", "serve"]
     scen = str(loaded.path)
     seed = ["--seed", str(sc.seed)]
-    children: list[Child] = []
-    t_wall = time.perf_counter()
     bar = None
-    with open_session(zenoh_config(listen=[hub])) as session:
+    with open_session(zenoh_config(listen=[hub], env=login.env)) as session:
+        login.write_client_config(log_dir / CLIENT_CONFIG, hub)
+        prober = Prober(session, keys)
         try:
             services = [k for k in FIELD_KINDS if sc.fields.get(k)]
             for kind in services:
@@ -219,48 +433,114 @@ def run_services(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
             realtime = opts.realtime if opts.realtime else (1.0 if opts.mavlink else None)
             if realtime:
                 physics_argv += ["--realtime", str(realtime)]
-            clock = {"t": 0.0}
 
-            def on_clock(sample):
-                try:
-                    clock["t"] = float(decode_json(sample.payload.to_bytes())["t"])
-                except Exception:
-                    pass
-
-            sub = session.declare_subscriber(keys.clock, on_clock)
+            bar = progress_bar(sc.duration, sc.name, opts.progress)
             physics = Child("physics", physics_argv, env, log_dir)
             children.append(physics)
-            bar = progress_bar(sc.duration, sc.name, opts.progress)
-            while True:
-                code = physics.poll()
-                for c in children:
-                    if c is not physics and c.poll() is not None:
-                        raise ServiceError(
-                            f"service '{c.name}' exited with code {c.poll()} during the run "
-                            f"(log {c.log_path}):\n{c.tail()}"
-                        )
-                bar.update(round(min(clock["t"], sc.duration) - bar.n, 6))
-                if code is not None:
-                    break
-                time.sleep(0.05)
-            sub.undeclare()
-            if code != 0:
-                raise ServiceError(
-                    f"physics exited with code {code} (log {physics.log_path}):\n{physics.tail()}"
-                )
+            _supervise(session, keys, children, physics, prober, bar, sup, opts, sc.duration)
         finally:
+            prober.close()
             if bar is not None:
                 bar.close()
             for c in reversed(children):
+                c.terminate()  # all at once: they stop in parallel
+            for c in reversed(children):
                 c.stop()
+
+
+def _supervise(session, keys, children, physics, prober, bar, sup, opts, duration) -> None:
+    """Follow the run until the physics exits: restart dead or hung field services, end a
+    hung physics, keep the progress bar."""
+
+    def on_clock(sample):
+        try:
+            sup.clock_t = float(decode_json(sample.payload.to_bytes())["t"])
+        except Exception:
+            pass
+
+    sub = session.declare_subscriber(keys.clock, on_clock)
+    fields = [c for c in children if c.name in FIELD_KINDS]
+    for c in fields:
+        prober.watch(c.name, keys.field_info(c.name))
+    prober.watch("physics", keys.control("status"))
+    try:
+        while True:
+            code = physics.poll()
+            for c in children:
+                if c is physics:
+                    continue
+                why = None
+                if c.poll() is not None:
+                    why = f"exited with code {c.poll()}"
+                elif c in fields and prober.silent_for(c.name) > opts.hang_timeout:
+                    why = f"no answer for {prober.silent_for(c.name):.1f} s (hung)"
+                if why is None:
+                    continue
+                if c not in fields:  # a gateway: not a pure function, the run cannot go on
+                    raise ServiceError(
+                        f"service '{c.name}' {why} during the run (log {c.log_path}):\n{c.tail()}"
+                    )
+                if len([r for r in sup.restarts if r["service"] == c.name]) >= opts.max_restarts:
+                    raise ServiceError(
+                        f"service '{c.name}' {why} after {opts.max_restarts} restarts "
+                        f"(log {c.log_path}):\n{c.tail()}"
+                    )
+                sup.restarts.append(
+                    {"service": c.name, "reason": why, "t": sup.clock_t,
+                     "wall_s": round(time.monotonic(), 3), "old_pid": c.pid}
+                )  # fmt: skip
+                print(f"wakefield: {c.name} {why}: restarting it", file=sys.stderr, flush=True)
+                c.restart(why)
+                prober.watch(c.name, keys.field_info(c.name))
+            if code is None and prober.silent_for("physics") > opts.hang_timeout:
+                sup.physics_hung = True
+                physics.kill()
+                code = physics.poll()
+            bar.update(round(min(sup.clock_t, duration) - bar.n, 6))
+            if code is not None:
+                sup.physics_code = code
+                return
+            time.sleep(0.05)
+    finally:
+        sub.undeclare()
+
+
+def _finish_summary(loaded, out, children, sup, status, error, t_wall) -> dict:
+    """``summary.json`` with what the hub holds: the physics' own when it wrote one, else one
+    rebuilt from the rows on disk; the processes and restarts added."""
     summary_path = out / "summary.json"
     try:
         summary = json.loads(summary_path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ServiceError(f"physics left no readable {summary_path}: {exc}") from exc
+    except (OSError, ValueError):
+        summary = None
+    code = sup.physics_code
+    if code not in (None, 0) or summary is None:
+        if sup.physics_hung:
+            why = "physics stopped answering and was killed (hung)"
+        elif code is not None and code < 0:
+            why = f"physics was killed by {_signal_name(code)}"
+        elif code is not None:
+            why = f"physics exited with code {code}"
+        else:
+            why = error or "the run did not start"
+        if summary is None:  # the physics left nothing: rebuild from the rows on disk
+            summary = summary_from_outputs(
+                out, loaded, status="failed" if status != "stopped" else "stopped",
+                error=_short(why if code is not None else (error or why)), mode="services",
+                wall=time.perf_counter() - t_wall,
+            )  # fmt: skip
+        elif summary.get("status") == "ok":
+            summary["status"], summary["error"] = "failed", why
+    if sup.restarts:
+        summary["restarts"] = sup.restarts
     summary["processes"] = {c.name: c.pid for c in children}
+    if any(len(c.pids) > 1 for c in children):
+        summary["process_history"] = {c.name: c.pids for c in children if len(c.pids) > 1}
     summary["orchestrator_wall_time_s"] = time.perf_counter() - t_wall
-    summary_path.write_text(json.dumps(summary, indent=2, default=str))
+    try:
+        write_json_atomic(summary_path, summary)
+    except OutputError as exc:
+        print(f"wakefield: error: {exc}", file=sys.stderr)
     return summary
 
 
@@ -297,16 +577,32 @@ def print_summary(summary: dict, out: Path) -> None:
     print(f"  outputs in {out}")
 
 
+def claim_out_dir(loaded: LoadedScenario, opts: RunOptions) -> tuple[Path, OutLock]:
+    """The run's output folder, locked for this run: a new default one, or ``--out`` when it
+    is empty (or, with ``--overwrite``, holds only a previous run, which is removed)."""
+    if opts.out is None:
+        out = default_out_dir(loaded.scenario.name)
+        return out, OutLock(out)
+    out = Path(opts.out)
+    out.mkdir(parents=True, exist_ok=True)
+    lock = OutLock(out)  # first: a run writing there now is not a previous run to remove
+    try:
+        prepare_out_dir(out, overwrite=opts.overwrite, allow=(".lock",))
+    except BaseException:
+        lock.release()
+        raise
+    return out, lock
+
+
 def run_scenario(opts: RunOptions) -> int:
     loaded = load_scenario(opts.scenario).with_overrides(seed=opts.seed, duration=opts.duration)
-    out = opts.out or default_out_dir(loaded.scenario.name)
-    out.mkdir(parents=True, exist_ok=True)
-    if opts.inproc:
-        if opts.rerun or opts.mavlink:
-            raise ServiceError("--rerun and --mavlink need the services; drop --inproc")
-        summary = run_inproc(loaded, out, progress=opts.progress)
-    else:
-        summary = run_services(loaded, out, opts)
+    if opts.inproc and (opts.rerun or opts.mavlink):
+        raise ServiceError("--rerun and --mavlink need the services; drop --inproc")
+    out, lock = claim_out_dir(loaded, opts)
+    try:
+        summary = _run(loaded, out, opts)
+    finally:
+        lock.release()
     if opts.plots:
         try:
             from wakefield.report.plots import make_report
@@ -315,4 +611,13 @@ def run_scenario(opts: RunOptions) -> int:
         except Exception as exc:  # plots are a convenience: never lose a run to them
             print(f"wakefield: warning: report plots not written: {exc}", file=sys.stderr)
     print_summary(summary, out)
-    return 0 if summary.get("status") == "ok" else 3
+    if summary.get("status") not in ("ok", "modified"):
+        print(f"wakefield: error: run {summary.get('status')}: {_short(summary.get('error'), 300)}",
+              file=sys.stderr)  # fmt: skip
+    return 0 if summary.get("status") in ("ok", "modified") else 3
+
+
+def _run(loaded: LoadedScenario, out: Path, opts: RunOptions) -> dict:
+    if opts.inproc:
+        return run_inproc(loaded, out, progress=opts.progress)
+    return run_services(loaded, out, opts)
