@@ -46,6 +46,8 @@ RUN groupadd --system --gid 1000 wakefield \
     && chown wakefield:wakefield /runs
 COPY --from=builder /opt/venv /opt/venv
 COPY deploy/healthcheck.py deploy/zenoh_router.py /opt/wakefield/
+# Zenoh configurations only: no login, password or key is in deploy/zenoh (make_secrets.sh writes
+# them to deploy/secrets, which the build context leaves out; compose mounts them at run time)
 COPY deploy/zenoh /etc/wakefield/zenoh
 COPY scenarios /wakefield/scenarios
 COPY boats /wakefield/boats
@@ -62,5 +64,9 @@ USER 1000:1000
 WORKDIR /home/wakefield
 # 7447: Zenoh (when a service listens itself); 14550-14559/udp: MAVLink; 9876/9090: Rerun
 EXPOSE 7447/tcp 14550-14559/udp 9876/tcp 9090/tcp
+# The service's own liveliness token: healthcheck.py finds which service the container runs
+# (`serve <name>` in its command line); compose files name it explicitly as well.
+HEALTHCHECK --interval=10s --timeout=8s --start-period=60s --retries=3 \
+    CMD ["python", "/opt/wakefield/healthcheck.py", "--auto"]
 ENTRYPOINT ["wakefield"]
 CMD ["--help"]

@@ -14,13 +14,19 @@ to run the compose topology; people can use it to try a compose file on a laptop
 
 Only what these files use of the compose format is understood: ``${VAR}``, ``${VAR:-default}``,
 ``${VAR-default}`` and ``$$`` interpolation, YAML merge keys, the merge of several ``-f`` files
-(mappings merged, ``volumes``/``ports`` added, other lists replaced), ``depends_on``,
-``healthcheck.test`` and ``deploy.replicas``.
+(mappings merged, ``volumes``/``ports``/``secrets`` added, other lists replaced), ``depends_on``,
+``healthcheck.test``, ``deploy.replicas`` and file ``secrets`` (``/run/secrets/<name>`` of a
+service is the secret's host file).
+
+Nothing is written into the repository: the logs go to a new temporary folder unless ``--logs``
+names one, and the physics' outputs (``WAKEFIELD_RUNS_DIR``, which compose itself defaults to
+``deploy/runs``) go to that temporary folder's ``runs/`` unless the variable is set.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shlex
@@ -28,6 +34,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -108,7 +115,7 @@ def _merge(base: Any, over: Any, key: str = "") -> Any:
         for k, v in over.items():
             out[k] = _merge(base[k], v, k) if k in base else v
         return out
-    if isinstance(base, list) and isinstance(over, list) and key in ("volumes", "ports"):
+    if isinstance(base, list) and isinstance(over, list) and key in ("volumes", "ports", "secrets"):
         return base + [v for v in over if v not in base]
     return over
 
@@ -142,11 +149,59 @@ class LocalService:
     router: bool = False
 
 
-class PathMap:
-    """Container path -> host path, from ``volumes`` (bind mounts) and ``IMAGE_PATHS``."""
+def _secret_mounts(
+    svc: Mapping[str, Any], secrets: Mapping[str, Any], base_dir: Path, where: str
+) -> list[tuple[str, Path]]:
+    """``/run/secrets/<target>`` -> the host file of each secret the service is given."""
+    out = []
+    for i, item in enumerate(svc.get("secrets") or []):
+        source = item.get("source") if isinstance(item, Mapping) else str(item)
+        target = (item.get("target") if isinstance(item, Mapping) else None) or source
+        spec = secrets.get(source) if isinstance(secrets, Mapping) else None
+        if not isinstance(spec, Mapping) or "file" not in spec:
+            raise ComposeError(f"{where}.secrets[{i}]: no top-level file secret {source!r}")
+        host = Path(str(spec["file"])).expanduser()
+        out.append((f"/run/secrets/{target}", host if host.is_absolute() else base_dir / host))
+    return out
 
-    def __init__(self, volumes: Sequence[Any], base_dir: Path, where: str) -> None:
-        self.pairs: list[tuple[str, Path]] = []
+
+# Keys of a router config that name files (mapped like any container path).
+ROUTER_FILE_KEYS = (
+    "transport/auth/usrpwd/dictionary_file",
+    "transport/link/tls/listen_certificate",
+    "transport/link/tls/listen_private_key",
+    "transport/link/tls/root_ca_certificate",
+)
+
+
+def _router_file_overrides(cfg: str, paths: PathMap) -> list[str]:
+    """``--set KEY="host path"`` for each file the router config names in the container."""
+    import zenoh
+
+    try:
+        conf = zenoh.Config.from_file(cfg)
+    except Exception as exc:
+        raise ComposeError(f"{cfg}: not a Zenoh config: {exc}") from None
+    out = []
+    for key in ROUTER_FILE_KEYS:
+        value = json.loads(conf.get_json(key))
+        if isinstance(value, str) and paths(value) != value:
+            out += ["--set", f"{key}={json.dumps(paths(value))}"]
+    return out
+
+
+class PathMap:
+    """Container path -> host path, from ``volumes`` (bind mounts), ``secrets`` and
+    ``IMAGE_PATHS``."""
+
+    def __init__(
+        self,
+        volumes: Sequence[Any],
+        base_dir: Path,
+        where: str,
+        secrets: Sequence[tuple[str, Path]] = (),
+    ) -> None:
+        self.pairs: list[tuple[str, Path]] = list(secrets)
         for i, vol in enumerate(volumes or []):
             if isinstance(vol, Mapping):
                 src, dst = vol.get("source"), vol.get("target")
@@ -212,7 +267,8 @@ def plan(
     for name, svc in compose["services"].items():
         where = f"services.{name}"
         svc = svc or {}
-        paths = PathMap(svc.get("volumes", []), base_dir, where)
+        mounts = _secret_mounts(svc, compose.get("secrets") or {}, base_dir, where)
+        paths = PathMap(svc.get("volumes", []), base_dir, where, mounts)
         env = dict(os.environ if base_env is None else base_env)
         env.update({k: paths.words(v) for k, v in _env_dict(svc.get("environment"), where).items()})
         command = svc.get("command") or []
@@ -225,10 +281,11 @@ def plan(
             if "-c" not in command:
                 raise ComposeError(f"{where}.command: the router needs '-c CONFIG'")
             cfg = paths(command[command.index("-c") + 1])
-            argv = [python, str(DEPLOY / "zenoh_router.py"), "-c", cfg, "--listen", router_endpoint]
-            if Path(cfg).name == "acl.json5":  # its credentials file, as mounted for the router
-                cred = paths("/etc/zenoh/secure/credentials.txt")
-                argv += ["--set", f'transport/auth/usrpwd/dictionary_file="{cred}"']
+            listen = router_endpoint
+            if "tls" in Path(cfg).name and listen.startswith("tcp/"):
+                listen = "tls/" + listen[len("tcp/") :]
+            argv = [python, str(DEPLOY / "zenoh_router.py"), "-c", cfg, "--listen", listen]
+            argv += _router_file_overrides(cfg, paths)  # its logins, certificate and key
         else:
             argv = [python, "-m", "wakefield", *[paths(c) for c in command]]
         hc = _healthcheck(svc.get("healthcheck"), where)
@@ -380,11 +437,34 @@ class LocalStack:
         self.procs = []
 
 
+def default_env(
+    endpoint: str, environ: Mapping[str, str], logs: Path | None = None, *, create: bool = True
+) -> dict[str, str]:
+    """The interpolation environment of a local run: the router's endpoint (also as a TLS
+    endpoint), and folders outside the repository for logs and outputs unless given (made
+    when ``create``; ``config`` only prints them)."""
+    env = {"WAKEFIELD_ROUTER": endpoint, **environ}
+    host_port = endpoint.split("/", 1)[1].replace("127.0.0.1", "localhost")
+    env.setdefault("WAKEFIELD_ROUTER_TLS", f"tls/{host_port}")  # the test CA's router names
+    if logs is None or not environ.get("WAKEFIELD_RUNS_DIR"):
+        tmp = (
+            Path(tempfile.mkdtemp(prefix="wakefield-compose-"))
+            if create
+            else Path(tempfile.gettempdir(), "wakefield-compose-XXXX")
+        )
+        env.setdefault("WAKEFIELD_RUNS_DIR", str(tmp / "runs"))
+        logs = logs or tmp / "logs"
+    if create:
+        Path(env["WAKEFIELD_RUNS_DIR"]).mkdir(parents=True, exist_ok=True)
+    env["WAKEFIELD_COMPOSE_LOGS"] = str(logs)
+    return env
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="compose_local", description=__doc__.split("\n\n")[0])
     ap.add_argument("-f", "--file", action="append", type=Path, help="compose file(s)")
     ap.add_argument("--port", type=int, help="router port on 127.0.0.1 (default: a free one)")
-    ap.add_argument("--logs", type=Path, default=Path("runs/compose-local"), help="log folder")
+    ap.add_argument("--logs", type=Path, help="log folder (default: a new temporary folder)")
     sub = ap.add_subparsers(dest="cmd", required=True)
     sub.add_parser("config", help="print the resolved local commands")
     up = sub.add_parser("up", help="start services (and their dependencies) until Ctrl-C")
@@ -392,7 +472,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ns = ap.parse_args(argv)
     files = ns.file or [DEPLOY / "docker-compose.yml"]
     endpoint = f"tcp/127.0.0.1:{ns.port or free_port()}"
-    env = {"WAKEFIELD_ROUTER": endpoint, **os.environ}
+    env = default_env(endpoint, os.environ, ns.logs, create=ns.cmd == "up")
+    logs = Path(env["WAKEFIELD_COMPOSE_LOGS"])
     try:
         services = plan(load_compose(files, env), base_dir=files[0].resolve().parent,
                         router_endpoint=endpoint, base_env=env)  # fmt: skip
@@ -407,7 +488,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         wanted = ns.services or [n for n, s in services.items() if not s.router]
         stop = {"flag": False}
         signal.signal(signal.SIGTERM, lambda *_: stop.update(flag=True))
-        with LocalStack(services, ns.logs) as stack:
+        print(f"compose_local: logs in {logs}, outputs in {env['WAKEFIELD_RUNS_DIR']}")
+        with LocalStack(services, logs) as stack:
             stack.up(wanted)
             print(f"up: {', '.join(p.name for p in stack.procs)}; router {endpoint}; Ctrl-C stops")
             while not stop["flag"] and any(p.popen.poll() is None for p in stack.procs):

@@ -9,4 +9,7 @@
 services:
   physics-1:
     environment:
-      WAKEFIELD_ZENOH_CONFIG: /etc/wakefield/zenoh/secure/physics.json5
+      WAKEFIELD_ZENOH_CONFIG: /etc/wakefield/zenoh/client.json5
+      WAKEFIELD_ZENOH_USER: physics
+      WAKEFIELD_ZENOH_PASSWORD_FILE: /run/secrets/physics_password
+    secrets: [physics_password]

@@ -44,6 +44,7 @@ services:
       - 0/2
       - --out
       - /runs/${WAKEFIELD_RUN_NAME:-latest}/shard-0
+      - --overwrite
     depends_on:
       physics-1:
         condition: service_healthy
@@ -60,6 +61,7 @@ services:
       - 1/2
       - --out
       - /runs/${WAKEFIELD_RUN_NAME:-latest}/shard-1
+      - --overwrite
     depends_on:
       router:
         condition: service_healthy

@@ -96,6 +96,7 @@ services:
 
   # The clock master.  With --out it writes trajectory.csv, summary.json ... to
   # runs/<WAKEFIELD_RUN_NAME>/ and exits at the scenario's duration (so: restart on failure only).
+  # --overwrite: a run of the same name (and a restart after a failure) replaces the last one.
   physics:
     <<: *wakefield
     command:
@@ -104,6 +105,7 @@ services:
       - ${WAKEFIELD_SCENARIO:-/wakefield/scenarios/demo.yaml}
       - --out
       - /runs/${WAKEFIELD_RUN_NAME:-latest}
+      - --overwrite
     restart: on-failure
     user: "${WAKEFIELD_UID:-1000}:${WAKEFIELD_GID:-1000}"
     volumes:

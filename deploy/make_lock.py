@@ -6,7 +6,12 @@ through ``importlib.metadata`` and pins every package to the version installed h
 image gets exactly what the tests ran with.  Run it after changing dependencies in pyproject.toml::
 
     python deploy/make_lock.py            # rewrite deploy/requirements.lock
-    python deploy/make_lock.py --check    # exit 1 if the lock is out of date
+    python deploy/make_lock.py --check    # exit 1 if this environment differs from the lock
+
+CI installs with the lock as constraints (``pip install -c deploy/requirements.lock -e
+".[test]"``, the README's test command), so the tests run exactly the locked versions whatever
+is released upstream, and ``deploy/check.sh`` runs ``--check`` to prove it: any package of the
+closure whose installed version is not the locked one is listed.
 """
 
 from __future__ import annotations
@@ -55,6 +60,26 @@ def closure(pyproject: Path = PYPROJECT) -> dict[str, str]:
     return seen
 
 
+def read_lock(path: Path = LOCK) -> dict[str, str]:
+    pins: dict[str, str] = {}
+    for line in path.read_text().splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            name, _, version = line.partition("==")
+            pins[canonical(name)] = version
+    return pins
+
+
+def differences(installed: dict[str, str], locked: dict[str, str]) -> list[str]:
+    """``name: lock X, installed Y`` for every package where the two disagree."""
+    out = []
+    for name in sorted(set(installed) | set(locked)):
+        a, b = locked.get(name), installed.get(name)
+        if a != b:
+            out.append(f"{name}: lock {a or '-'}, installed {b or '-'}")
+    return out
+
+
 def render(pins: dict[str, str]) -> str:
     return HEADER + "".join(f"{k}=={v}\n" for k, v in sorted(pins.items()))
 
@@ -63,11 +88,20 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="compare instead of writing")
     ns = ap.parse_args()
-    text = render(closure())
+    pins = closure()
+    text = render(pins)
     if ns.check:
-        if LOCK.exists() and LOCK.read_text() == text:
+        diff = differences(pins, read_lock()) if LOCK.exists() else ["no lock file"]
+        if not diff:
             return 0
-        print(f"make_lock: {LOCK} is out of date: run python deploy/make_lock.py", file=sys.stderr)
+        print(
+            f"make_lock: this environment differs from {LOCK.name} in {len(diff)} package(s) "
+            '(install with pip install -c deploy/requirements.lock -e ".[test]", or run '
+            "python deploy/make_lock.py after changing dependencies):",
+            *diff,
+            sep="\n  ",
+            file=sys.stderr,
+        )
         return 1
     LOCK.write_text(text)
     print(f"wrote {LOCK}")

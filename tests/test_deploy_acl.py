@@ -1,9 +1,10 @@
 """Access control of a shared router (deploy/zenoh/acl.json5): who may drive a boat.
 
-A real router process (deploy/zenoh_router.py with acl.json5) on loopback, and sessions that log
-in with the example users of deploy/zenoh/secure/.  Negative checks are ordered: the refused
-message is sent first, then an allowed one on the same path; once the allowed one has arrived, the
-refused one would have arrived before it if the router had let it through.
+A real router process (deploy/zenoh_router.py with acl.json5) on loopback, with the logins that
+deploy/make_secrets.sh makes, and sessions that log in as a deployed service does (client.json5,
+``WAKEFIELD_ZENOH_USER`` and the role's own password file).  Negative checks are ordered: the
+refused message is sent first, then an allowed one on the same path; once the allowed one has
+arrived, the refused one would have arrived before it if the router had let it through.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ from wakefield.keys import Keys
 from wakefield.transport import RemoteField, open_session, serve_field, zenoh_config
 
 DEPLOY = Path(__file__).resolve().parents[1] / "deploy"
-SECURE = DEPLOY / "zenoh" / "secure"
 KEYS = Keys("acltest")
+SECRETS: Path | None = None  # set by the router fixture
 
 
 def _free_port() -> int:
@@ -38,13 +39,18 @@ def _free_port() -> int:
 @pytest.fixture(scope="module")
 def acl_router(tmp_path_factory):
     """The access-controlled router on a free loopback port; yields its endpoint."""
+    global SECRETS
     ep = f"tcp/127.0.0.1:{_free_port()}"
-    log = tmp_path_factory.mktemp("acl") / "router.log"
+    tmp = tmp_path_factory.mktemp("acl")
+    SECRETS = tmp / "secrets"
+    subprocess.run(["bash", str(DEPLOY / "make_secrets.sh"), str(SECRETS)], check=True,
+                   capture_output=True, timeout=60)  # fmt: skip
+    log = tmp / "router.log"
     with log.open("w") as fh:
         proc = subprocess.Popen(
             [sys.executable, str(DEPLOY / "zenoh_router.py"), "-c", str(DEPLOY / "zenoh/acl.json5"),
              "--listen", ep,
-             "--set", f'transport/auth/usrpwd/dictionary_file="{SECURE / "credentials.txt"}"'],
+             "--set", f'transport/auth/usrpwd/dictionary_file="{SECRETS / "logins.txt"}"'],
             stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         )  # fmt: skip
         try:
@@ -60,10 +66,13 @@ def acl_router(tmp_path_factory):
 
 
 def login(ep: str, user: str | None) -> zenoh.Config:
-    """A client config: the deployment's file for ``user`` (None: no credentials)."""
-    if user is None:
-        return zenoh_config(config_file=str(DEPLOY / "zenoh/client.json5"), connect=[ep])
-    return zenoh_config(config_file=str(SECURE / f"{user}.json5"), connect=[ep])
+    """A client config as a deployed service has it: client.json5, and the login of ``user``
+    from the environment with its own password file (None: no credentials)."""
+    env = {}
+    if user is not None:
+        env = {"WAKEFIELD_ZENOH_USER": user,
+               "WAKEFIELD_ZENOH_PASSWORD_FILE": str(SECRETS / f"{user}.password")}  # fmt: skip
+    return zenoh_config(config_file=str(DEPLOY / "zenoh/client.json5"), connect=[ep], env=env)
 
 
 class Inbox:
@@ -109,7 +118,7 @@ def test_only_operator_and_mavlink_can_command_a_boat(acl_router):
         open_session(login(acl_router, "physics")) as physics,
         open_session(login(acl_router, "operator")) as operator,
         open_session(login(acl_router, "viewer")) as viewer,
-        open_session(login(acl_router, "fields")) as fields,
+        open_session(login(acl_router, "water")) as fields,
         open_session(login(acl_router, "mavlink")) as mavlink,
     ):
         sub = physics.declare_subscriber(KEYS.all_cmds, inbox)
@@ -171,7 +180,7 @@ class _Ramp:
 
 def test_fields_serve_physics_and_liveliness_passes_but_a_viewer_cannot_serve(acl_router):
     with (
-        open_session(login(acl_router, "fields")) as fields,
+        open_session(login(acl_router, "water")) as fields,
         open_session(login(acl_router, "physics")) as physics,
         open_session(login(acl_router, "viewer")) as viewer,
     ):
@@ -188,10 +197,10 @@ def test_fields_serve_physics_and_liveliness_passes_but_a_viewer_cannot_serve(ac
             time.sleep(0.1)
         assert len(alive) == 1 and alive[0].ok is not None
         pts = np.array([[100.0, -50.0, -1.0], [3.0, 4.0, 0.0]])
-        got = RemoteField(physics, "water", keys=KEYS, timeout=3).sample(pts, 1.0)
+        got = RemoteField(physics, "water", keys=KEYS, timeout=3, lane="physics").sample(pts, 1.0)
         np.testing.assert_array_equal(got["velocity"], 0.01 * pts)  # exact: float64 on the wire
         with pytest.raises(ServiceError):
-            RemoteField(physics, "wind", keys=KEYS, timeout=1).sample(pts, 1.0)
+            RemoteField(physics, "wind", keys=KEYS, timeout=1, lane="physics").sample(pts, 1.0)
         assert fake.queries == 0
         fake.close()
         token.undeclare()

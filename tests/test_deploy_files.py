@@ -27,6 +27,7 @@ COMPOSE_SETS = [
     ["docker-compose.yml", "docker-compose.secure.yml"],
     ["docker-compose.yml", "docker-compose.shards.yml", "docker-compose.secure.yml",
      "docker-compose.secure-shards.yml"],
+    ["docker-compose.yml", "docker-compose.secure.yml", "docker-compose.tls.yml"],
 ]  # fmt: skip
 WAKEFIELD_SERVICES = ("water", "wind", "waves", "physics", "mavlink", "rerun")
 
@@ -86,9 +87,9 @@ def test_zenoh_configs_load_and_have_the_documented_modes():
         "router.json5": "router",
         "router-to-router.json5": "router",
         "acl.json5": "router",
+        "acl-tls.json5": "router",
     }
-    secure = sorted(p.stem for p in (DEPLOY / "zenoh" / "secure").glob("*.json5"))
-    assert secure == ["fields", "mavlink", "operator", "physics", "rerun", "viewer"]
+    assert not (DEPLOY / "zenoh" / "secure").exists()  # no logins next to the configs
 
 
 def test_router_image_speaks_the_same_zenoh_version_as_the_services():
@@ -96,28 +97,26 @@ def test_router_image_speaks_the_same_zenoh_version_as_the_services():
     assert image == f"eclipse/zenoh:{md.version('eclipse-zenoh')}"
 
 
-def test_every_acl_user_has_a_login_and_a_policy():
-    creds = dict(
-        line.split(":", 1) for line in (DEPLOY / "zenoh/secure/credentials.txt").read_text().split()
-    )
-    acl = zenoh.Config.from_file(str(DEPLOY / "zenoh/acl.json5"))
+ROLES = ("physics", "water", "wind", "waves", "mavlink", "rerun", "operator", "viewer")
+
+
+def test_every_acl_user_has_a_policy_and_commands_have_one_reader():
     import json
 
-    ac = json.loads(acl.get_json("access_control"))
+    ac = json.loads(
+        zenoh.Config.from_file(str(DEPLOY / "zenoh/acl.json5")).get_json("access_control")
+    )
     assert ac["enabled"] is True and ac["default_permission"] == "deny"
     users = {u for s in ac["subjects"] for u in s["usernames"]}
-    assert users == set(creds)
-    for role in ("physics", "fields", "mavlink", "rerun", "operator", "viewer"):
-        conf = zenoh.Config.from_file(str(DEPLOY / f"zenoh/secure/{role}.json5"))
-        auth = json.loads(conf.get_json("transport/auth/usrpwd"))
-        assert creds[auth["user"]] == auth["password"]
+    assert users == {*ROLES, "shard-host"}
     # only these may publish actuator commands; only the physics subscribes to them
     by_rule: dict[str, set[str]] = {}
     for pol in ac["policies"]:
         for r in pol["rules"]:
             by_rule.setdefault(r, set()).update(pol["subjects"])
     assert by_rule["cmd-put"] == {"operator", "mavlink"}
-    assert by_rule["cmd-sub"] == by_rule["cmd-recv"] == {"physics"}
+    assert by_rule["cmd-sub"] == by_rule["cmd-recv"] == {"physics", "shard-host"}
+    assert by_rule["fields-query-physics"] == {"physics", "shard-host"}
 
 
 def _stages(dockerfile: str) -> list[list[str]]:
@@ -183,11 +182,17 @@ def test_a_bad_compose_file_names_the_file(tmp_path):
         compose_local.load_compose([p], env={})
 
 
-def test_secure_overrides_give_every_wakefield_service_a_login():
-    for files in (COMPOSE_SETS[2], COMPOSE_SETS[3]):
-        services = model(files)["services"]
-        assert services["router"]["command"][:2] == ["-c", "/etc/zenoh/acl.json5"]
+def test_secure_overrides_give_every_wakefield_service_a_login_of_its_own():
+    for files in (COMPOSE_SETS[2], COMPOSE_SETS[3], COMPOSE_SETS[4]):
+        m = model(files)
+        services = m["services"]
+        assert services["router"]["command"][:2] in (
+            ["-c", "/etc/zenoh/acl.json5"], ["-c", "/etc/zenoh/acl-tls.json5"])  # fmt: skip
         for name, svc in services.items():
-            if name != "router":
-                cfg = svc["environment"]["WAKEFIELD_ZENOH_CONFIG"]
-                assert cfg.startswith("/etc/wakefield/zenoh/secure/"), (files, name, cfg)
+            if name == "router":
+                continue
+            env = svc["environment"]
+            role = "physics" if name.startswith("physics") else name
+            assert env["WAKEFIELD_ZENOH_USER"] == role, (files, name)
+            assert env["WAKEFIELD_ZENOH_PASSWORD_FILE"] == f"/run/secrets/{role}_password"
+            assert f"{role}_password" in svc["secrets"], (files, name)
