@@ -17,6 +17,8 @@ import argparse
 import json
 import socket
 import statistics
+import subprocess
+import tempfile
 import time
 from contextlib import ExitStack
 from pathlib import Path
@@ -65,8 +67,8 @@ def run(layout: str, n: int, points: int) -> tuple[float, float]:
     ep = _ep()
     with ExitStack() as st:
         if layout == "peer":
-            server = st.enter_context(open_session(zenoh_config(listen=[ep])))
-            client = st.enter_context(open_session(zenoh_config(connect=[ep])))
+            server = st.enter_context(open_session(zenoh_config(listen=[ep], env={})))
+            client = st.enter_context(open_session(zenoh_config(connect=[ep], env={})))
             servers = [server]
         else:
             secure = layout == "router+acl"
@@ -75,28 +77,31 @@ def run(layout: str, n: int, points: int) -> tuple[float, float]:
                 mode="router",
                 listen=[ep],
             )
-            if secure:
-                cred = DEPLOY / "zenoh" / "secure" / "credentials.txt"
-                rconf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(cred)))
+            secrets = Path(st.enter_context(tempfile.TemporaryDirectory())) / "s"
+            if secure:  # the logins of a secure deployment, made as deploy/make_secrets.sh does
+                subprocess.run(["bash", str(DEPLOY / "make_secrets.sh"), str(secrets)],
+                               check=True, capture_output=True)  # fmt: skip
+                dictionary = json.dumps(str(secrets / "logins.txt"))
+                rconf.insert_json5("transport/auth/usrpwd/dictionary_file", dictionary)
             st.enter_context(open_session(rconf))
 
             def client_conf(role: str):
-                f = (
-                    DEPLOY
-                    / "zenoh"
-                    / ("secure" if secure else "")
-                    / (f"{role}.json5" if secure else "client.json5")
-                )
-                return zenoh_config(config_file=str(f), connect=[ep])
+                env = {}
+                if secure:
+                    pw = str(secrets / f"{role}.password")
+                    env = {"WAKEFIELD_ZENOH_USER": role, "WAKEFIELD_ZENOH_PASSWORD_FILE": pw}
+                f = DEPLOY / "zenoh" / "client.json5"
+                return zenoh_config(config_file=str(f), connect=[ep], env=env)
 
             replicas = 2 if layout == "router x2 replicas" else 1
             servers = [
-                st.enter_context(open_session(client_conf("fields"))) for _ in range(replicas)
+                st.enter_context(open_session(client_conf("water"))) for _ in range(replicas)
             ]
             client = st.enter_context(open_session(client_conf("physics")))
         decls = [serve_field(s, Ramp(), keys=KEYS) for s in servers]
         time.sleep(0.5)
-        out = _time(RemoteField(client, "water", keys=KEYS, timeout=5), n, points)
+        remote = RemoteField(client, "water", keys=KEYS, timeout=5, lane="physics")
+        out = _time(remote, n, points)
         for d in decls:
             d.close()
         return out
@@ -107,11 +112,14 @@ def main() -> int:
     ap.add_argument("--n", type=int, default=300, help="queries per layout")
     ap.add_argument("--points", type=int, default=64, help="points per query")
     ns = ap.parse_args()
-    print(f"{ns.n} water queries of {ns.points} points, loopback; round trip in ms")
-    print(f"{'layout':22s} {'median':>8s} {'p95':>8s}")
+    print(f"{ns.n} water queries of {ns.points} points on the physics lane, loopback; round "
+          "trip in ms, and the median against peer to peer measured in this run")  # fmt: skip
+    print(f"{'layout':22s} {'median':>8s} {'p95':>8s} {'x peer':>8s}")
+    base = None
     for layout in ("peer", "router", "router+acl", "router x2 replicas"):
         med, p95 = run(layout, ns.n, ns.points)
-        print(f"{layout:22s} {med:8.3f} {p95:8.3f}")
+        base = base or med
+        print(f"{layout:22s} {med:8.3f} {p95:8.3f} {med / base:8.2f}")
     return 0
 
 

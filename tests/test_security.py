@@ -82,8 +82,8 @@ def physics(tmp_path):
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "out"
     with (
-        open_session(zenoh_config(listen=[ep], env={})) as s_phys,
-        open_session(zenoh_config(connect=[ep], env={})) as client,
+        open_session(zenoh_config(listen=[ep])) as s_phys,
+        open_session(zenoh_config(connect=[ep])) as client,
     ):
         svc = PhysicsService(s_phys, loaded, paused=True)
         svc.recorder = RunRecorder(out, loaded, actuator_names=["left", "right"], mode="services")
@@ -145,13 +145,14 @@ def test_spawn_takes_a_declared_boat_name_never_a_path(physics, tmp_path):
 
 def test_spawn_that_would_break_the_run_is_refused_and_the_physics_goes_on(physics):
     svc, client, out, th, errors = physics
+    boat = str(REPO / "boats" / "differential.yaml")  # as the scenario writes it
     bad = [
-        {"id": "b3", "boat": "differential", "start": {"x": 40},
+        {"id": "b3", "boat": boat, "start": {"x": 40},
          "controller": {"type": "constant", "actuators": {"nonexistent": 1500}}},
-        {"id": "b4", "boat": "differential", "start": {"x": 0.2, "y": 0.1}},  # onto b1
-        {"id": "b5", "boat": "differential", "start": {"x": float("nan")}},
-        {"id": "b1", "boat": "differential", "start": {"x": 60}},  # exists
-        {"id": "bad/id", "boat": "differential"},
+        {"id": "b4", "boat": boat, "start": {"x": 0.2, "y": 0.1}},  # onto b1
+        {"id": "b5", "boat": boat, "start": {"x": float("nan")}},
+        {"id": "b1", "boat": boat, "start": {"x": 60}},  # exists
+        {"id": "bad/id", "boat": boat},
     ]  # fmt: skip
     for req in bad:
         ok, err = ask(client, KEYS.control("spawn"), json.dumps(req))
@@ -248,9 +249,9 @@ class SlowWater:
 def field_pair():
     ep = f"tcp/127.0.0.1:{free_port()}"
     with (
-        open_session(zenoh_config(listen=[ep], env={})) as server,
-        open_session(zenoh_config(connect=[ep], env={})) as c1,
-        open_session(zenoh_config(connect=[ep], env={})) as c2,
+        open_session(zenoh_config(listen=[ep])) as server,
+        open_session(zenoh_config(connect=[ep])) as c1,
+        open_session(zenoh_config(connect=[ep])) as c2,
     ):
         yield server, c1, c2
 
@@ -344,17 +345,19 @@ def _listening(pid: int) -> set[str]:
     return {c.laddr.ip for c in psutil.Process(pid).net_connections("tcp") if c.status == "LISTEN"}
 
 
-def test_default_zenoh_settings_listen_on_loopback_only_without_multicast():
+def test_default_zenoh_settings_listen_on_loopback_only_without_multicast(monkeypatch):
     import os
 
-    conf = zenoh_config(env={})
+    for k in [k for k in os.environ if k.startswith("WAKEFIELD_ZENOH")]:
+        monkeypatch.delenv(k)
+    conf = zenoh_config()
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert json.loads(conf.get_json("listen/endpoints")) == ["tcp/127.0.0.1:0"]
     before = _listening(os.getpid())
     with open_session(conf):
         new = _listening(os.getpid()) - before
         assert new and all(ip.startswith("127.") for ip in new), new
-    wide = zenoh_config(env={}, public=True)
+    wide = zenoh_config(public=True)
     assert json.loads(wide.get_json("listen/endpoints")) != ["tcp/127.0.0.1:0"]
 
 
