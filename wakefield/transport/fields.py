@@ -13,7 +13,8 @@ most ``MAX_REQUEST_BYTES``; a reply that would pass the codec's ``MAX_MESSAGE_BY
 before the rest of it is computed.  Other clients' queries run in chunks of ``CHUNK_POINTS``
 between which the physics lane goes first, and at most ``MAX_PUBLIC_PENDING`` of them wait or
 run at once (more are refused as busy), so no query of another client keeps the physics waiting
-longer than one chunk.  Work runs on the server's own threads, never on Zenoh's.
+longer than one chunk.  Other clients' work runs on the server's own thread, never on Zenoh's;
+a physics query is answered at once when the field is free, else by the physics' own worker.
 """
 
 from __future__ import annotations
@@ -120,9 +121,20 @@ class _Gate:
         try:
             yield
         finally:
-            with self._cv:
-                self._busy = False
-                self._cv.notify_all()
+            self.release()
+
+    def try_acquire(self) -> bool:
+        """Take the field if it is free now (then ``release`` it); never waits."""
+        with self._cv:
+            if self._busy:
+                return False
+            self._busy = True
+            return True
+
+    def release(self) -> None:
+        with self._cv:
+            self._busy = False
+            self._cv.notify_all()
 
 
 class ChunkedField:
@@ -261,11 +273,29 @@ class FieldServer:
             except Exception as exc:  # a service never dies on a bad query
                 self._refuse(query, exc)
                 return
+            if urgent and self._gate.try_acquire():
+                # the field is free: answer here, without a hand-over to the worker (the
+                # physics' queries are small; a busy field sends them to the physics worker)
+                try:
+                    self._reply_sample(query, self.field.sample(pts, t), pts, t)
+                except Exception as exc:
+                    self._refuse(query, exc)
+                    return
+                finally:
+                    self._gate.release()
+                query.drop()
+                return
             if not self._admit(query, lane):
                 return
             self._lanes[lane].put(("sample", query, pts, t))
 
         return handler
+
+    def _encode_sample(self, out: dict, pts: np.ndarray, t: float) -> bytes:
+        return encode_arrays(out, {"t": t, "kind": self.kind, "n": int(pts.shape[0])})
+
+    def _reply_sample(self, query: zenoh.Query, out: dict, pts: np.ndarray, t: float) -> None:
+        query.reply(query.key_expr, self._encode_sample(out, pts, t))
 
     def _on_info(self, query: zenoh.Query) -> None:
         try:
@@ -303,7 +333,7 @@ class FieldServer:
                 if what == "sample":
                     big = a.shape[0] > self.chunk_points
                     out = self._compute(a, b, urgent=lane == "physics")
-                    reply = encode_arrays(out, {"t": b, "kind": self.kind, "n": int(a.shape[0])})
+                    reply = self._encode_sample(out, a, b)
                 else:
                     big = True
                     if self._grid_gated:
