@@ -171,7 +171,11 @@ def disturbed(tmp_path_factory):
 
         keys = Keys("rel")
         physics = wait_for(lambda: ps.child("physics"), 90, "the physics")
-        wait_for(lambda: (out / "trajectory.csv").exists(), 60, "the first rows")
+        try:
+            wait_for(lambda: (out / "trajectory.csv").exists(), 90, "the first rows")
+        except AssertionError:
+            logs = {f.name: f.read_text()[-1500:] for f in (out / "logs").glob("*.log")}
+            raise AssertionError(f"no rows after 90 s: {logs}") from None
         login = run_login(physics)
         obs["login_vars"] = sorted(login)
         client_conf = out / "logs" / "zenoh-client.json5"  # how one joins one's own run

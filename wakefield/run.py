@@ -63,7 +63,6 @@ class RunOptions:
     overwrite: bool = False  # replace a previous run's outputs in ``out``
     hang_timeout: float = 10.0  # s without an answer before a service counts as hung
     max_restarts: int = 5  # restarts of one field service before the run fails
-    extra: dict = field(default_factory=dict)  # room for options of other gateways
 
 
 def default_out_dir(name: str) -> Path:
