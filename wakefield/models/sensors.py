@@ -273,8 +273,11 @@ class Imu:
         # one draw per sample for all axes: accel (3), gyro (3), magnetometer (3)
         n = self.rng.standard_normal(9 if c.magnetometer else 6).tolist()
         g0, g1, g2 = a0, a1, a2 + self.g  # a - g, g = (0, 0, -g)
-        ab, gb, sa, sg = self.accel_bias.tolist(), self.gyro_bias.tolist(), self._accel_std, (
-            self._gyro_std
+        ab, gb, sa, sg = (
+            self.accel_bias.tolist(),
+            self.gyro_bias.tolist(),
+            self._accel_std,
+            (self._gyro_std),
         )
         accel = [
             R[0] * g0 + R[3] * g1 + R[6] * g2 + ab[0] + sa * n[0],  # R^T (a - g)
