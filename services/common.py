@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -17,17 +19,41 @@ from wakefield.transport.fields import limit_heap_growth
 log = logging.getLogger("wakefield.service")
 
 
-class StopFlag:
-    """Set by SIGINT or SIGTERM; services poll or wait on it."""
+STOP_GRACE_S = 20.0  # a clean stop that takes longer than this is cut short
 
-    def __init__(self) -> None:
+
+class StopFlag:
+    """Set by SIGINT, SIGTERM or SIGHUP; services poll or wait on it.
+
+    A stop never hangs the process: ``grace`` seconds after the first signal it exits
+    whatever its threads are doing (a Zenoh client whose router has gone can block in its
+    undeclarations; its outputs are written before that point)."""
+
+    def __init__(self, grace: float = STOP_GRACE_S) -> None:
         self.event = threading.Event()
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        self.grace = grace
+        self.signum: int | None = None  # the first signal; SIGHUP: the parent died
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, self._handler)
+
+    @property
+    def parent_died(self) -> bool:
+        """Stopped by the parent-death signal ``wakefield run`` gives its children."""
+        return self.signum == signal.SIGHUP
 
     def _handler(self, signum: int, frame: Any) -> None:
         log.info("signal %d: stopping", signum)
+        if not self.event.is_set():
+            self.signum = signum
+            if self.grace > 0:
+                threading.Thread(target=self._cut_short, args=(signum,), daemon=True).start()
         self.event.set()
+
+    def _cut_short(self, signum: int) -> None:
+        time.sleep(self.grace)
+        log.warning("not stopped %.0f s after signal %d: exiting now", self.grace, signum)
+        logging.shutdown()
+        os._exit(128 + signum)
 
     def is_set(self) -> bool:
         return self.event.is_set()
@@ -50,7 +76,7 @@ def run_field_service(
     ``grid(field)`` makes the viewers' grid callable; with ``chunked_grid`` it gets the
     server's chunked view of the field (its samples give way to the physics' queries), else the
     field itself (the grid then holds the field for its whole computation)."""
-    stop = stop or StopFlag()
+    stop = stop or StopFlag(grace=5.0)  # nothing to write: a field holds no state
     limit_heap_growth()  # large queries give their memory back when done
     field = scenario_field(loaded, kind)
     keys = Keys(loaded.scenario.world)

@@ -200,7 +200,11 @@ def disturbed(tmp_path_factory):
                 kinds = {e["kind"] for e in events(out) if e.get("type") == "field_recovered"}
                 return {"water", "waves"} <= kinds
 
-            wait_for(recovered, 60, "the physics to get both fields back")
+            try:
+                wait_for(recovered, 60, "the physics to get both fields back")
+            except AssertionError:
+                logs = {f.name: f.read_text()[-1500:] for f in (out / "logs").glob("*.log")}
+                raise AssertionError(f"fields not back: {events(out)} {logs}") from None
             # a hostile client of the same host: floods the waves with the largest queries
             from wakefield.codec import encode_arrays
 

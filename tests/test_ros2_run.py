@@ -97,15 +97,15 @@ def run(tmp_path_factory):
         f"boats:\n  - id: lutra\n    boat: {BOAT}\n"
         "    controller: {type: constant, actuators: {left: 1500, right: 1500}}\n"
     )
-    r_port, w_port = free_port(), free_port()
-    router_ep, wk_ep = f"tcp/127.0.0.1:{r_port}", f"tcp/127.0.0.1:{w_port}"
+    r_port = free_port()
+    router_ep = f"tcp/127.0.0.1:{r_port}"
     router = subprocess.Popen(
         [sys.executable, str(REPO / "deploy" / "zenoh_router.py"), "--listen", router_ep],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     assert "ready" in router.stdout.readline(), "the Zenoh router did not start"
     out = tmp / "out"
-    ros2_args = f"--ros-connect {router_ep} --listen {wk_ep}"
+    ros2_args = f"--ros-connect {router_ep}"
     proc = subprocess.Popen(
         [sys.executable, "-m", "wakefield", "run", str(scen), "--ros2", "--ros2-args", ros2_args,
          "--realtime", str(REALTIME), "--out", str(out), "--no-plots", "--no-progress"],
@@ -128,8 +128,10 @@ def run(tmp_path_factory):
             sdk_objs.append(ROS2Subscriber(topic, typ, ros.cb(topic), router_port=r_port))
         wait_for(lambda: len(ros.get("/clock")) >= 3, 90, "/clock on the ROS side", proc)
 
-        # the Wakefield side, through the gateway's listener (gossip finds the physics)
-        peer = open_session(zenoh_config(connect=[wk_ep]))
+        # the Wakefield side, as a client of the run's hub with the run's own login
+        client_conf = out / "logs" / "zenoh-client.json5"
+        wait_for(client_conf.exists, 30, "the run's client config", proc)
+        peer = open_session(zenoh_config(config_file=str(client_conf)))
         pre = f"wakefield/{WORLD}"
 
         def record(sample) -> None:  # states, clock and readings under the last key chunk

@@ -90,27 +90,41 @@ class LineFile:
             return
         if self.failed is not None:
             raise self.failed
-        data = "".join(self._buf).encode()
-        n = len(self._buf)
+        lines = self._buf
         self._buf = []
+        try:
+            self._write("".join(lines).encode())
+            self.lines += len(lines)
+            return
+        except OSError:
+            pass
+        # the batch did not fit: keep every whole line that does, one at a time
+        for line in lines:
+            try:
+                self._write(line.encode())
+            except OSError as exc:
+                self.failed = OutputError(
+                    f"{self.path}: {_why(exc)} after {self.lines} lines; the file ends with "
+                    "the last whole line"
+                )
+                raise self.failed from None
+            self.lines += 1
+
+    def _write(self, data: bytes) -> None:
+        """All of ``data`` or, on a failure, nothing (the file cut back to its whole lines)."""
         view = memoryview(data)
         done = 0
         try:
             while done < len(data):
                 done += os.write(self._fd, view[done:])
-        except OSError as exc:
-            try:  # a partial write: cut back to the last whole line
+        except OSError:
+            try:
                 os.ftruncate(self._fd, self._size)
                 os.lseek(self._fd, self._size, os.SEEK_SET)
             except OSError:
                 pass
-            self.failed = OutputError(
-                f"{self.path}: {_why(exc)} after {self.lines} lines; the file ends with the "
-                "last whole line"
-            )
-            raise self.failed from None
+            raise
         self._size += len(data)
-        self.lines += n
 
     def close(self) -> None:
         if self._fd < 0:

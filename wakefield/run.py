@@ -1,8 +1,9 @@
 """``wakefield run``: the main job.  One scenario, all services on localhost, outputs in a folder.
 
-By default every service the scenario needs runs as its own OS process (Zenoh peers on loopback,
-no router, no Docker): one per field kind the scenario uses, the physics, and the gateways asked
-for.  This process is the hub the peers connect to; it starts them, waits until each has declared
+By default every service the scenario needs runs as its own OS process (on loopback, no router
+to start, no Docker): one per field kind the scenario uses, the physics, and the gateways asked
+for.  This process is the hub they connect to as Zenoh clients (its session routes); it starts
+them, waits until each has declared
 its liveliness token, shows a progress bar from the clock, and stops every child on exit, on
 error and on Ctrl-C.  ``--inproc`` runs the same loop in this process without Zenoh.
 
@@ -139,9 +140,10 @@ _PR_SET_PDEATHSIG = 1
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child
-    """Linux: the child gets SIGTERM if this process dies, so no orphans even on SIGKILL."""
+    """Linux: the child gets SIGHUP if this process dies, so no orphans even on SIGKILL (SIGHUP,
+    not SIGTERM: a child tells its parent's death from a stop it was asked for)."""
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGHUP)
     except OSError:
         pass
     os.setpgrp()
@@ -239,7 +241,11 @@ def child_env(hub: str, login: dict[str, str] | None = None) -> dict[str, str]:
     for k in _LOGIN_VARS:
         env.pop(k, None)
     env["WAKEFIELD_ZENOH_CONNECT"] = hub
-    env["WAKEFIELD_ZENOH_LISTEN"] = "tcp/127.0.0.1:0"
+    # clients of the hub, which routes: peers of one another with a login each would also
+    # open direct links between themselves, and those handshakes sometimes fail (a field
+    # service the physics never sees); through the router every process reaches every other
+    env["WAKEFIELD_ZENOH_MODE"] = "client"
+    env.pop("WAKEFIELD_ZENOH_LISTEN", None)
     env.update(login or {})
     env.setdefault("RERUN_TELEMETRY_ENABLED", "false")
     env["PYTHONUNBUFFERED"] = "1"
@@ -277,9 +283,8 @@ class RunLogin:
         """A Zenoh config (json5) that joins this run, readable by this user alone: for a
         controller or a viewer of one's own (``zenoh_config(config_file=...)``)."""
         conf = {
-            "mode": "peer",
+            "mode": "client",
             "connect": {"endpoints": [hub]},
-            "listen": {"endpoints": ["tcp/127.0.0.1:0"]},
             "scouting": {"multicast": {"enabled": False}},
             "transport": {"auth": {"usrpwd": {"user": "run", "password": self.password,
                                               "dictionary_file": str(self.dictionary)}}},
@@ -405,7 +410,7 @@ def _start_and_supervise(
     scen = str(loaded.path)
     seed = ["--seed", str(sc.seed)]
     bar = None
-    with open_session(zenoh_config(listen=[hub], env=login.env)) as session:
+    with open_session(zenoh_config(mode="router", listen=[hub], env=login.env)) as session:
         login.write_client_config(log_dir / CLIENT_CONFIG, hub)
         prober = Prober(session, keys)
         try:

@@ -571,7 +571,7 @@ def main(
             status, error = "failed", short(f"{type(exc).__name__}: {exc}", 500)
         finally:
             if stop.is_set():
-                if os.getppid() != parent:
+                if stop.parent_died or os.getppid() != parent:
                     status, error = (
                         "killed",
                         f"the process that started the physics (pid {parent}) died",

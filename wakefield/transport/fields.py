@@ -461,13 +461,20 @@ class RemoteField:
             raise ServiceError(f"{key}: {text}")
         return rep.ok.payload.to_bytes()
 
-    def _ask(self, key: str, payload: bytes, t: float) -> bytes:
-        if self._retry_for <= 0:
+    def _ask(
+        self, key: str, payload: bytes, t: float, failed: _UnansweredError | None = None
+    ) -> bytes:
+        """Ask until answered (under ``retry_for``).  ``failed``: the first attempt was
+        already made (an asynchronous query) and went unanswered."""
+        if self._retry_for <= 0 and failed is None:
             return self._get(key, payload)
         t0 = time.monotonic()
         attempt = 0
         while True:
             try:
+                if failed is not None:
+                    exc, failed = failed, None
+                    raise exc
                 data = self._get(key, payload)
             except _UnansweredError as exc:
                 attempt += 1
@@ -536,10 +543,10 @@ class RemoteField:
                         raise _UnansweredError(f"{key}: {text}")
                     raise ServiceError(f"{key}: {text}")
                 data = rep.ok.payload.to_bytes()
-            except _UnansweredError:
+            except _UnansweredError as exc:
                 if self._retry_for <= 0:
                     raise
-                data = self._ask(key, payload, float(t))  # counts and reports the retries
+                data = self._ask(key, payload, float(t), failed=exc)  # counts, reports
             return self._decode_sample(data, pts.shape[0])
 
         return result
