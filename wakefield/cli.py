@@ -49,6 +49,10 @@ TOOLS = {
     ),
     "experiment": ("wakefield.experiments.cli", "reproduce a seed-paper experiment"),
     "bench-gnc": ("wakefield.bench.cli", "rank controllers on tasks and disturbance levels"),
+    "validate": (
+        "wakefield.validate.cli",
+        "recompute every number of the README and docs (docs/validate.md)",
+    ),
 }
 
 

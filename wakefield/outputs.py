@@ -79,6 +79,8 @@ class RunRecorder:
         self.act_cols = sorted(set(actuator_names))
         self.stats: dict[str, BoatStats] = {b.id: BoatStats() for b in loaded.scenario.boats}
         self.events = 0
+        self.events_by_type: dict[str, int] = {}
+        self.nonfinite: dict[str, dict[str, Any]] = {}  # field -> points, samples, first
         self.t_last = 0.0
         self.wall0 = time.perf_counter()
         self._write_config(extra_config or {})
@@ -123,7 +125,17 @@ class RunRecorder:
     def write_event(self, ev: dict[str, Any]) -> None:
         self._events_fh.write(json.dumps(ev, default=float) + "\n")
         self.events += 1
-        if ev.get("type") == "collision" and ev.get("boat") in self.stats:
+        kind = str(ev.get("type", "unknown"))
+        self.events_by_type[kind] = self.events_by_type.get(kind, 0) + 1
+        if kind == "field_nonfinite":  # NaN/inf in a field sample, held as calm by the world
+            nf = self.nonfinite.setdefault(str(ev.get("field")), {
+                "points": 0, "samples": 0, "keys": [], "first_t": ev.get("t"),
+                "first_row": ev.get("first_row")})  # fmt: skip
+            nf["points"] += int(ev.get("points", 0))
+            nf["samples"] += 1
+            if ev.get("key") not in nf["keys"]:
+                nf["keys"].append(ev.get("key"))
+        if kind == "collision" and ev.get("boat") in self.stats:
             self.stats[ev["boat"]].collisions += 1
         self._events_fh.flush()
 
@@ -155,6 +167,8 @@ class RunRecorder:
             "wall_time_s": wall,
             "real_time_factor": self.t_last / wall if wall > 0 else math.inf,
             "events": self.events,
+            "events_by_type": self.events_by_type,
+            "nonfinite_samples": self.nonfinite,
             "boats": {k: v.to_dict() for k, v in self.stats.items()},
             **extra,
         }

@@ -98,6 +98,7 @@ def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> d
         raise
     finally:
         bar.close()
+        on_events(sim.pop_events())  # the last steps' events (collisions, NaN field samples)
         summary = rec.close(
             status=status,
             error=error,
