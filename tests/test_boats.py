@@ -17,9 +17,15 @@ from wakefield.models.propulsion import Thruster
 from wakefield.sim import World
 
 BOATS = Path(__file__).resolve().parents[1] / "boats"
-NAMES = ["airboat", "differential", "rudder", "sailboat", "box_test"]
-# hull + payload, seed §4.1 / Table 2 and §3.4; box_test: the chosen 50 kg
-MASS = {"airboat": 12.0, "differential": 12.7, "rudder": 12.7, "sailboat": 39.7, "box_test": 50.0}
+NAMES = sorted(p.stem for p in BOATS.glob("*.yaml"))  # every boat file
+# hull + payload, seed §4.1 / Table 2 and §3.4; box_test: the chosen 50 kg; blueboat: the Blue
+# Robotics specification with battery
+MASS = {"airboat": 12.0, "differential": 12.7, "rudder": 12.7, "sailboat": 39.7, "box_test": 50.0,
+        "blueboat": 15.0}  # fmt: skip
+
+
+def test_every_boat_file_has_its_mass_here() -> None:
+    assert set(NAMES) == set(MASS), "a boat file was added: give its mass from its source"
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -31,8 +37,9 @@ def test_boat_floats_at_the_draft_its_mass_implies(name: str) -> None:
         w.add_boat("b", boat, StartPose())
         w.step(500)  # 1 s at rest
         displaced = 1000.0 * w.submerged_volume("b")
-    # Archimedes: displaced mass = boat mass; 1 % is the bound (we reach ~1e-9)
-    assert displaced == pytest.approx(MASS[name], rel=0.01)
+    # Archimedes: displaced mass = boat mass; the bound is 1 %, the equilibrium draft is
+    # solved to round-off (measured 9e-16)
+    assert displaced == pytest.approx(MASS[name], rel=1e-12)
 
 
 def test_lutra_drag_coefficients_are_quadratic() -> None:

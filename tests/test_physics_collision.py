@@ -43,20 +43,23 @@ def test_pillar_collision_at_3_m_s() -> None:
     assert ev["position"][0] == pytest.approx(x_p - R_p, abs=0.01)
     assert abs(ev["position"][1]) < 0.01
     # the speed at contact: the closed form of the coasting boat over the 2 cm gap,
-    # u = u0 / (1 + d u0 t / M), t ~ gap / u0; 2 % (one 1 ms step of travel is 1 %)
+    # u = u0 / (1 + d u0 t / M), t ~ gap / u0; 1 % for the speed sampled at the first contact
+    # step (one 1 ms step of travel is 1 % of the gap's time; measured -0.08 %)
     d = m.hydro.d_q[0] + abs(wind_load(m.windage, np.array([-1.0, 0, 0]), 1.0, 1.225)[0])
     M = m.mass + m.hydro.M_A[0, 0]
     u_hit = u0 / (1 + d * u0 * (gap / u0) / M)
-    assert ev["normal_speed"] == pytest.approx(u_hit, rel=0.02)
+    assert ev["normal_speed"] == pytest.approx(u_hit, rel=0.01)
     # the impulse is the rigid-body momentum change (contacts see M_RB, not M_RB + M_A): 5 %
     # covers the water and air drag during the contact and the speed sampled once per step
+    # (measured -2.2 %)
     i_hit = int(np.argmax(us < 0))
     du = us[i_hit - 5 : i_hit].max() - us[i_hit : i_hit + 5].min()
     assert ev["impulse"] == pytest.approx(m.mass * du, rel=0.05)
     assert us[i_hit + 5] < 0  # it bounces back
-    # no tunnelling: the bow never goes more than 1 cm into the pillar
+    # no tunnelling: the bow never goes more than one 1 ms step of travel (3 mm) into the
+    # pillar (measured 0.8 mm)
     bow_cg = bow - m.r_g[0]
-    assert xs.max() + bow_cg < x_p - R_p + 0.01
+    assert xs.max() + bow_cg < x_p - R_p + 0.003
     assert xs[-1] < xs.max()
 
 

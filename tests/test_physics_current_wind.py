@@ -65,8 +65,9 @@ def test_boat_drifts_up_to_the_current(axis: int) -> None:
         closed = U - (b / a) / ((1 + b / (a * U)) * np.exp(b * t / M) - 1)
     else:
         closed = U - U / (1 + a * U * t / M)
-    # 1 % of U: the body-frame axes turn slightly (trim, sway-yaw round-off) - nothing else
-    assert np.max(np.abs(u - closed)) < 0.01 * U
+    # 0.2 % of U: the body-frame axes turn slightly (trim, sway-yaw round-off) - nothing else
+    # (measured 0.084 %)
+    assert np.max(np.abs(u - closed)) < 0.002 * U
     assert u[-1] == pytest.approx(U, rel=0.05)  # >= 0.48 m/s after 60 s: up to the current
     assert np.all(np.abs(r[:, 2 - axis]) < 1e-3)  # and only along the current
 
@@ -88,7 +89,7 @@ def test_wind_drift_balances_water_drag(direction: str) -> None:
     U = steady_drift_speed(
         boat.windage, W, d, direction, d_linear=b, rho_air=1.225, freeboard_ratio=1.0
     )
-    # 2 %: after 40 s the quadratic approach is within 0.5 % of U; the heel and trim the wind
-    # causes change the freeboard ratio by under 1 %
-    assert r[-1, 1 + axis] == pytest.approx(U, rel=0.02)
+    # 0.1 %: the approach to U after 40 s and the freeboard change from the wind's heel and
+    # trim (measured 3e-5)
+    assert r[-1, 1 + axis] == pytest.approx(U, rel=1e-3)
     assert 0.1 < U < 0.5  # a sensible drift for a 5 m/s wind

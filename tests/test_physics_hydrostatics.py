@@ -52,7 +52,9 @@ def test_boats_at_rest_stay_put(names: list[str], dt: float) -> None:
         w.step(round(60.0 / dt))
         for n in names:
             drift = np.linalg.norm(w.boat_state(n).position - p0[n])
-            assert drift < 1e-3, f"{n} drifted {drift:.3g} m"
+            # the rest state is an exact equilibrium of the model: round-off only (measured
+            # 4e-14 m; the issue's bound is 1 mm)
+            assert drift < 1e-9, f"{n} drifted {drift:.3g} m"
 
 
 def _box_free_decay(dof: str, steps: int, dt: float = 0.001, **hydro):
@@ -81,15 +83,17 @@ def test_box_heave_period_and_decay() -> None:
     k = RHO * G * L * B
     T_n = 2 * math.pi * math.sqrt((m.mass + A33) / k)  # T = 2 pi sqrt((m + A33)/(rho g Awp))
     period, peaks = _period_and_peaks(t, z - m.equilibrium[0])
-    # the element model is exact for a wall-sided box: 2 % covers the crossing-time estimate
-    # and the damping shift 1/sqrt(1 - zeta^2) - 1 = 0.1 % (issue: 5 %)
-    assert period == pytest.approx(T_n, rel=0.02)
     zeta = m.hydro.D_l[2, 2] / (2 * math.sqrt(k * (m.mass + A33)))
+    # the element model is exact for a wall-sided box: against the damped period
+    # T_n / sqrt(1 - zeta^2) (0.125 % longer than T_n) the measured error is -0.020 %; 0.1 % is
+    # the zero-crossing estimate over 4 cycles sampled at 1 ms (issue: 5 %)
+    assert period == pytest.approx(T_n / math.sqrt(1 - zeta**2), rel=1e-3)
     decrement = math.exp(-2 * math.pi * zeta / math.sqrt(1 - zeta**2))
     ratios = peaks[1:] / peaks[:-1]
     assert np.all(ratios < 1)  # free decay: every peak smaller than the last
-    # linear damping: log decrement exp(-2 pi zeta / sqrt(1 - zeta^2)) = 0.73 per cycle
-    assert np.mean(ratios) == pytest.approx(decrement, abs=0.02)
+    # linear damping: log decrement exp(-2 pi zeta / sqrt(1 - zeta^2)) = 0.730 per cycle;
+    # measured 5e-5 from it, 0.001 for the peak sampled once per 1 ms step
+    assert np.mean(ratios) == pytest.approx(decrement, abs=1e-3)
 
 
 def test_box_roll_period_and_decay() -> None:
@@ -100,12 +104,13 @@ def test_box_roll_period_and_decay() -> None:
     I44 = m.inertia[0] + m.hydro.M_A[3, 3]
     T_n = 2 * math.pi * math.sqrt(I44 / (RHO * G * V * GM))
     period, peaks = _period_and_peaks(t, phi)
-    # exact hydrostatics for a box up to the tan^2 term (0.1 % at 2 deg): 2 % (issue: 5 %)
-    assert period == pytest.approx(T_n, rel=0.02)
-    assert np.all(peaks[1:] < peaks[:-1])
     zeta = m.hydro.D_l[3, 3] / (2 * math.sqrt(RHO * G * V * GM * I44))
+    # exact hydrostatics for a box up to the tan^2 term (0.1 % at 2 deg, less as it decays):
+    # against the damped period the measured error is -0.021 %; 0.1 % (issue: 5 %)
+    assert period == pytest.approx(T_n / math.sqrt(1 - zeta**2), rel=1e-3)
+    assert np.all(peaks[1:] < peaks[:-1])
     decrement = math.exp(-2 * math.pi * zeta / math.sqrt(1 - zeta**2))
-    assert np.mean(peaks[1:] / peaks[:-1]) == pytest.approx(decrement, abs=0.03)
+    assert np.mean(peaks[1:] / peaks[:-1]) == pytest.approx(decrement, abs=1e-3)
 
 
 def test_large_added_mass_is_stable() -> None:
@@ -116,9 +121,13 @@ def test_large_added_mass_is_stable() -> None:
             "heave", steps, dt=dt, added_mass=(2.5, 10.0, 1000.0, 0.4, 1.0, 1.0),
             linear_damping=(5.0, 10.0, 0.0, 1.37, 5.0, 2.0),
         )  # fmt: skip
-        T_n = 2 * math.pi * math.sqrt((50.0 + 1000.0) / (RHO * G * 0.5))
+        w_n = math.sqrt(RHO * G * 0.5 / (50.0 + 1000.0))
+        T_n = 2 * math.pi / w_n
         period, peaks = _period_and_peaks(t, z - m.equilibrium[0])
-        # undamped: period within 1 % (semi-implicit Euler: phase error (w dt)^2/24 << 1 %),
-        # amplitude kept within 2 % over two cycles (symplectic integrator, no blow-up)
-        assert period == pytest.approx(T_n, rel=0.01)
-        assert peaks.max() < 0.0102 and peaks.min() > 0.0098
+        # undamped: semi-implicit Euler's own period, cos(w_d dt) = 1 - (w dt)^2 / 2, i.e.
+        # T_d / T_n - 1 = -(w dt)^2 / 24 = -1.9e-7 (1 ms) and -1.9e-5 (10 ms); measured to
+        # 3e-8, so 1e-7 (the zero-crossing estimate's)
+        scheme = w_n * dt / math.acos(1 - (w_n * dt) ** 2 / 2) - 1
+        assert period / T_n - 1 == pytest.approx(scheme, abs=1e-7)
+        # amplitude kept over two cycles (symplectic integrator, no blow-up): measured 5e-5
+        assert np.all(np.abs(peaks / 0.01 - 1) < 1e-4)

@@ -53,11 +53,13 @@ def test_field_trial_speed_curve(name: str, cmd: dict, u_measured: float) -> Non
     M = m.mass + m.hydro.M_A[0, 0]
     U = math.sqrt(T / d)
     analytic = U * np.tanh(t * math.sqrt(T * d) / M)  # closed form from rest
-    # terminal speed within 2 % of the measured maximum speed (issue)
+    # terminal speed within 2 % of the measured maximum speed (issue): the seed's drag
+    # coefficient was chosen to give it, so this reproduces the seed's model
     assert u[-1] == pytest.approx(u_measured, rel=0.02)
-    # the speed-vs-time curve follows the closed form to 1 % of U everywhere (trim and the
-    # 15 deg thrust tilt change the draft slightly; nothing else differs)
-    assert np.max(np.abs(u - analytic)) < 0.01 * U
+    assert u[-1] == pytest.approx(U, rel=1e-3)  # the declared model's sqrt(T/d): measured 1e-4
+    # the speed-vs-time curve follows the closed form to 0.3 % of U everywhere (trim and the
+    # 15 deg thrust tilt change the draft slightly; measured 0.24 % airboat, 0.03 % Lutra Prop)
+    assert np.max(np.abs(u - analytic)) < 0.003 * U
     assert np.all(np.abs([s.nu[1] for s in rec]) < 1e-3)  # straight ahead
 
 
@@ -83,7 +85,7 @@ def test_thrust_falls_with_advance_speed_to_the_closed_form_terminal_speed() -> 
     d = m.hydro.d_q[0] + k_air
     a = math.cos(th.tilt) * math.sqrt(th.t_max / T0) / V0
     U = (-T_h * a + math.sqrt((T_h * a) ** 2 + 4 * d * T_h)) / (2 * d)
-    assert s.nu[0] == pytest.approx(U, rel=0.001)  # measured: 2.5e-5
+    assert s.nu[0] == pytest.approx(U, rel=1e-4)  # measured: 2.5e-5
     assert U < 0.8 * math.sqrt(T_h / d)  # well below the bollard-pull model's 1.41 m/s
     # the factor itself: none when still, none against the thrust's sense, none past V0
     assert th.advance_factor(0.0) == 1.0 and th.advance_factor(-1.0) == 1.0
@@ -112,7 +114,8 @@ def test_differential_turns_on_the_spot() -> None:
     N = 2 * 0.12 * fwd
     a, b = m.hydro.d_q[5], m.hydro.D_l[5, 5]
     r_ss = (-b + math.sqrt(b * b + 4 * a * N)) / (2 * a)
-    assert r[-1] == pytest.approx(r_ss, rel=0.03)  # 3 %: the forces reach the balance exactly
+    # the forces reach the balance: measured 1.7e-4 after 12 s, so 0.2 %
+    assert r[-1] == pytest.approx(r_ss, rel=2e-3)
     assert r[-1] > 0  # right pushes ahead, left astern: counter-clockwise, to port
     # on the spot: the body origin circles the CG (4 cm away) and goes nowhere
     assert np.max(np.linalg.norm(pos - pos[0], axis=1)) < 0.1
@@ -136,11 +139,12 @@ def test_rudder_boat_turns_with_the_rudder() -> None:
     r_port, n_rudder, n_others, s = results[1.0]
     # steering > 0 turns to port (counter-clockwise)
     assert r_port > 0.05
-    # mirror symmetry of the hull and rudder: the starboard turn is the same to 1 %
-    assert results[-1.0][0] == pytest.approx(-r_port, rel=0.01)
+    # mirror symmetry of the hull and rudder: the starboard turn is the same (measured
+    # exactly; 0.1 %)
+    assert results[-1.0][0] == pytest.approx(-r_port, rel=1e-3)
     # steady turn reached: the rudder's yaw moment is balanced by the others (hull damping and
-    # Munk moment, windage; the propeller on the centreline gives none), to 2 %
-    assert n_rudder == pytest.approx(-n_others, rel=0.02)
+    # Munk moment, windage; the propeller on the centreline gives none), measured 2e-8: 0.1 %
+    assert n_rudder == pytest.approx(-n_others, rel=1e-3)
     assert abs(s.forces["propulsion"][5]) < 1e-6
     assert abs(s.forces["hydrodynamics"][5]) > 0.9 * abs(n_rudder)  # mostly hull damping
 

@@ -104,17 +104,19 @@ def test_long_head_waves_carry_the_boat() -> None:
     _report(r, a, lam, m)
     heave = 0.5 * (r[:, 1].max() - r[:, 1].min())
     ratio = heave / a
-    expected = _heave_rao(m, lam)  # 1.009 for the Lutra Prop
-    # near 1 (issue); 3 % of the declared model's quasi-linear ratio (surge in the waves shifts
-    # the encounter slightly; the extrapolation between the 100 Hz samples errs by 0.02 %)
-    assert ratio == pytest.approx(expected, rel=0.03)
+    expected = _heave_rao(m, lam)  # 1.010 for the Lutra Prop
+    # near 1 (issue); 0.1 % of the declared model's quasi-linear ratio (surge in the waves
+    # shifts the encounter slightly; the extrapolation between the 100 Hz samples errs by
+    # 0.02 %; measured 3e-6)
+    assert ratio == pytest.approx(expected, rel=1e-3)
     assert ratio == pytest.approx(1.0, abs=0.05)
     # pitch follows the slope: bow up (negative pitch, FLU) where the surface rises ahead
     k = 2 * math.pi / lam
     pitch_amp = 0.5 * (r[:, 2].max() - r[:, 2].min())
-    # long-wave limit: the hull lies on the surface, theta = a k; the quasi-static correction
-    # BM_L / GM_L / (1 - (w / w_55)^2) is +3 %, so 10 %
-    assert pitch_amp / (a * k) == pytest.approx(1.0, rel=0.10)
+    # long-wave limit: the hull lies on the surface, theta = a k; the quasi-static restoring
+    # correction and the pitch dynamics at this encounter frequency are of order 3 %, so 3 %
+    # (measured 1.008)
+    assert pitch_amp / (a * k) == pytest.approx(1.0, rel=0.03)
     corr = np.corrcoef(r[:, 2], -r[:, 3])[0, 1]
     assert corr > 0.98  # in phase with -d eta/dx under the CG
 
@@ -126,14 +128,15 @@ def test_short_waves_barely_move_the_boat() -> None:
     _report(r, a, lam, m)
     ratio = 0.5 * (r[:, 1].max() - r[:, 1].min()) / a
     assert ratio < 0.1  # barely moves
-    # the model's own waterplane average through the heave dynamics (abs: small numbers)
-    assert ratio == pytest.approx(_heave_rao(m, lam), abs=0.03)
+    # the model's own waterplane average through the heave dynamics, 0.035 (abs: small
+    # numbers; measured 0.038, the rest is the pitch-heave coupling)
+    assert ratio == pytest.approx(_heave_rao(m, lam), abs=0.01)
 
 
 def test_wave_field_at_the_default_field_rate() -> None:
     """The same long head wave from the project's wave field (``type: regular``), sampled at the
     default 20 Hz and extrapolated in between by the engine, as the simulation loop does."""
-    waves = pytest.importorskip("wakefield.fields.waves")
+    from wakefield.fields import waves
     from wakefield.fields.registry import BuildContext
 
     a, lam = 0.05, 20.0
@@ -156,4 +159,5 @@ def test_wave_field_at_the_default_field_rate() -> None:
     z = z[z[:, 0] > z[-1, 0] - 3 * period, 1]
     ratio = 0.5 * np.ptp(z) / a
     # as the analytic-wave test; the 50 ms extrapolation adds (w dt)^2 / 2 = 0.4 % at most
-    assert ratio == pytest.approx(_heave_rao(m, lam), rel=0.03)
+    # (measured +0.11 %)
+    assert ratio == pytest.approx(_heave_rao(m, lam), rel=0.005)

@@ -57,8 +57,9 @@ def test_significant_wave_height_of_a_long_record(record):
     # The table holds all but 0.5 % of the variance (the omega^-5 tail above the band), so its
     # Hs is 0.25 % low; allow 0.5 %.
     assert field.info().extra["hs"] == pytest.approx(2.0, rel=5e-3)
-    # Sampling variability of Hs over a 4 h record is ~1 % (2.2 % worst over 6 seeds, checked
-    # while choosing this tolerance); the requirement is 3 %.
+    # Sampling variability of Hs over a 4 h record is ~1 % (standard deviation 1.2 % and worst
+    # 1.8 % over seeds 0-5: `wakefield validate --only waves.jonswap_records`); the requirement
+    # is 3 %.
     assert 4.0 * eta.std() == pytest.approx(2.0, rel=0.03)
     # Mean level: each component averages to at most 2 a / (omega T) over the record; summed
     # over the table that is below 3e-3 m.
@@ -78,7 +79,7 @@ def test_welch_spectrum_follows_jonswap_around_the_peak(record):
     ratio = s_meas[band] / target(w[band])
     # Each Welch bin: ~112 segments -> ~10 % standard error; max of 6 bins within 35 %.
     assert np.max(np.abs(ratio - 1.0)) < 0.35
-    # Energy in the band: ~4 % standard error -> within 10 %.
+    # Energy in the band: ~4 % standard error -> within 10 % (worst of seeds 0-5: 4.6 %).
     e = np.trapezoid(s_meas[band], w[band]) / np.trapezoid(target(w[band]), w[band])
     assert e == pytest.approx(1.0, abs=0.10)
     # The measured peak is at the target peak frequency to within one Welch bin.
@@ -93,7 +94,7 @@ def test_mean_direction_of_the_sampled_sea(record):
     cu, cv = np.mean(eta * vel[:, 0]), np.mean(eta * vel[:, 1])
     direction = math.degrees(math.atan2(cv, cu))
     # 256 directions stratified over cos-2s (s = 10, spread ~24 deg): sampling error of the mean
-    # ~1 deg (1.1 deg worst over 5 seeds); allow 3 deg.
+    # ~1 deg (1.0 deg worst of seeds 0-5); allow 3 deg.
     assert direction == pytest.approx(30.0, abs=3.0)
 
 

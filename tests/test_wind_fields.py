@@ -63,6 +63,15 @@ def _gusts(seed: int = 7, spec_seed: int = 0) -> KaimalGusts:
 
 def test_gusts_have_the_target_std_over_a_long_record():
     g = _gusts()
+    # The record is scaled to the target std over its length, so its std alone cannot fail.
+    # Undo the scale (the field reports it as band_variance_fraction): the record's variance
+    # must then be the Kaimal integral over its frequency lines 1/T .. f_Nyquist - 1/T, closed
+    # form (1 + 6 a f1)^(-2/3) - (1 + 6 a f2)^(-2/3) over [df/2, f_N - df/2] (midpoint rule;
+    # a = L/U).  The amplitudes are deterministic, so this holds for every seed: measured 4e-6.
+    a, df, f_n = g.length_scale / g.mean_speed, 1 / g.period, 0.5 / g.dt
+    band = (1 + 6 * a * 0.5 * df) ** (-2 / 3) - (1 + 6 * a * (f_n - 0.5 * df)) ** (-2 / 3)
+    raw = g.fluctuations(np.arange(g.n) * g.dt)[0] * math.sqrt(g.band_variance_fraction[0])
+    assert raw.var() / 1.5**2 == pytest.approx(band, rel=1e-3)
     # one full record (3600 s) sampled at 10 Hz between the record's own samples: the variance
     # is the target up to the damping of linear interpolation (< 1 %); the issue asks 5 %.
     t = np.arange(0.0, 3600.0, 0.1) + 0.0137
