@@ -142,19 +142,20 @@ def _run_doc(results: list[Result]) -> dict:
 
 
 def test_regions_are_rewritten_from_the_run_and_fail_on_unknowns() -> None:
-    res = [
-        Result("waves.hs_seed0", "t", 0.003, "%", fmt="+.1f", scale=100.0, check="waves.j"),
-        Result("waves.hs_worst6", "t", 0.018, "%", fmt=".1f", scale=100.0, check="waves.j"),
-        Result("waves.hs_spread6", "t", 0.012, "%", fmt=".1f", scale=100.0, check="waves.j"),
-    ]
-    text = "before <!-- validate:waves-hs -->stale 9.9 %<!-- /validate:waves-hs --> after"
+    res = [Result("waves.peak_energy_seed0", "t", -0.022, "%", fmt="+.1f", scale=100.0,
+                  check="waves.j"),
+           Result("waves.peak_energy_worst6", "t", 0.046, "%", fmt=".1f", scale=100.0,
+                  check="waves.j")]  # fmt: skip
+    text = "before (<!-- validate:waves-peak -->stale 9.9 %<!-- /validate:waves-peak -->) after"
     new = readme.rewrite(text, _run_doc(res))
-    assert new.startswith("before <!-- validate:waves-hs -->+0.3 % for seed 0")
-    assert "1.8 % worst of seeds 0-5" in new and new.endswith("<!-- /validate:waves-hs --> after")
+    assert new == ("before (<!-- validate:waves-peak -->seed 0 -2.2 %, worst of seeds 0-5 4.6 %"
+                   "<!-- /validate:waves-peak -->) after")  # fmt: skip
     assert readme.rewrite(new, _run_doc(res)) == new  # idempotent
+    block = "<!-- validate:waves-peak -->\nold\n<!-- /validate:waves-peak -->"
+    assert readme.rewrite(block, _run_doc(res)).count("\n") == 2  # a block stays a block
     with pytest.raises(readme.RegionError, match="unknown region"):
         readme.rewrite("<!-- validate:nope -->x<!-- /validate:nope -->", _run_doc(res))
-    with pytest.raises(readme.RegionError, match="no result 'waves.hs_worst6'"):
+    with pytest.raises(readme.RegionError, match="no result 'waves.peak_energy_worst6'"):
         readme.rewrite(text, _run_doc(res[:1]))
 
 

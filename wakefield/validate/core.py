@@ -103,11 +103,18 @@ class Result:
             return "n/a"
         return _num(self.value * self.scale, self.fmt) + _unit(self.unit)
 
+    def reference_number(self) -> str:
+        """The reference as a number with its unit ('' when there is none, or it is a 0 that
+        the text explains)."""
+        if self.reference is None or (self.reference == 0 and self.ref_text):
+            return ""
+        return _num(self.reference * self.scale, self.fmt.replace("+", "")) + _unit(self.unit)
+
     def display_reference(self) -> str:
-        if self.reference is None:
-            return self.ref_text
-        ref = _num(self.reference * self.scale, self.fmt.replace("+", "")) + _unit(self.unit)
-        return f"{ref} ({self.ref_text})" if self.ref_text else ref
+        ref = self.reference_number()
+        if ref and self.ref_text:
+            return f"{ref} ({self.ref_text})"
+        return ref or self.ref_text
 
     def display_tolerance(self) -> str:
         if self.tol_kind == "info" or self.tol is None:

@@ -75,6 +75,12 @@ def field_trial(ctx: Context) -> list[Result]:
                ref_text="atanh(0.9)(m+A11)/√(T X_uu)", tol=0.1, tol_kind="abs", fmt=".2f",
                test=f"{T_EXP}::test_field_trial_terminal_speeds",
                note="0.1 s: two of the 0.05 s output samples and the 0.3 % air drag"),
+        Result("experiments.field_trial_airboat_t90", "field-trial, airboat: time to 90 % of "
+               "the terminal speed", r["airboat"]["time_to_90pct_s"], "s", tol_kind="info",
+               fmt=".2f"),
+        Result("experiments.field_trial_rudder_t90", "field-trial, rudder boat: time to 90 % of "
+               "the terminal speed", r["rudder"]["time_to_90pct_s"], "s", tol_kind="info",
+               fmt=".2f"),
         Result("experiments.field_trial_drift", "field-trial, differential: lateral drift over "
                "25 s", r["differential"]["lateral_drift_m"], "m", tol=1e-3, tol_kind="le",
                fmt=".1e", ref_text="symmetric thrust", test=f"{T_EXP}::test_field_trial_"

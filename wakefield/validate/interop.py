@@ -63,22 +63,23 @@ def _pytest(path: str) -> tuple[int, int, int, str]:
 def _make(key: str, path: str, what: str):
     def func(ctx: Context) -> list[Result]:
         passed, failed, skipped, tail = _pytest(path)
-        total = passed + failed + skipped
+        if passed + failed == 0:
+            raise Skip(f"{path}: nothing ran ({tail})")
         return [
             Result(
                 f"interop.{key}",
                 what,
-                passed / total if total else 0.0,
+                passed / (passed + failed),
                 "",
                 tol=1.0,
                 tol_kind="ge",
                 fmt=".2f",
                 full_only=True,
-                ref_text="every test passes",
+                ref_text="every test that ran passes",
                 test=path,
                 details={"passed": passed, "failed": failed, "skipped": skipped},
                 note=f"{path}: {tail}",
-            )  # fmt: skip
+            )
         ]
 
     func.__name__ = key

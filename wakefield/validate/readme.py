@@ -88,7 +88,11 @@ def render_table(t: Table, run: dict[str, Any]) -> str:
             if re.search(r"\d", r.unit):
                 raise RegionError(f"{r.id}: units with digits cannot be read back ({r.unit!r})")
         vals = " / ".join(r.display() for r in rs)
-        ref = row.reference or " / ".join(dict.fromkeys(r.display_reference() for r in rs))
+        nums = [r.reference_number() for r in rs]
+        texts = " / ".join(dict.fromkeys(r.ref_text for r in rs if r.ref_text))
+        ref = " / ".join(n for n in nums if n)
+        ref = f"{ref} ({texts})" if ref and texts else (ref or texts)
+        ref = row.reference or ref
         bound = row.bound or " / ".join(
             dict.fromkeys(r.display_tolerance() for r in rs if r.tol_kind != "info")
         )
@@ -123,9 +127,10 @@ REPRODUCES = Table((
     Row("pillar impact at 3 m/s: events; impulse vs m·Δv; bow inside the pillar",
         ("physics.pillar_events", "physics.pillar_impulse", "physics.pillar_penetration"),
         reference="one event; rigid-body momentum; no tunnelling"),
-    Row("JONSWAP sea, Hs = 4 std(η) of a 4 h record: seed 0; worst of seeds 0-5; spread over "
-        "the seeds (the sampling error of one record)", ("waves.hs_seed0", "waves.hs_worst6",
-        "waves.hs_spread6"), reference="target Hs 2 m"),
+    Row("JONSWAP sea, Hs = 4 std(η) of a 4 h record, error: seed 0; mean of seeds 0-5 "
+        "(tolerance 3 standard errors); spread over the seeds, the sampling error of one record",
+        ("waves.hs_seed0", "waves.hs_mean6", "waves.hs_spread6"),
+        reference="target Hs 2 m; the table's Hs (−0.26 %)"),
     Row("Kaimal gusts with the generator's rescale undone: record variance / σ²; mean variance "
         "of 10-min windows over 32 seeds / σ² (tolerance: 3 standard errors)",
         ("wind.gust_record_variance", "wind.gust_window_variance")),
@@ -362,15 +367,19 @@ def _field_trial(run: dict[str, Any]) -> str:
     for b, meas in (("airboat", 0.67), ("differential", 1.41), ("rudder", None)):
         r = _get(run, f"experiments.field_trial_{b}")
         err = f"{100 * (r.value / meas - 1):+.2f} %" if meas else ""
-        t90 = _get(run, "experiments.field_trial_t90").display() if b == "differential" else ""
+        t90 = _d(run, "experiments.field_trial_t90" if b == "differential"
+                 else f"experiments.field_trial_{b}_t90")  # fmt: skip
         rows.append(f"| {b} | {r.display()} | {f'{meas} m/s' if meas else '(not measured)'} | "
                     f"{err} | {t90} |")  # fmt: skip
     return "\n".join(rows)
 
 
 def _waves_hs(run: dict[str, Any]) -> str:
-    return (f"{_d(run, 'waves.hs_seed0')} for seed 0 of the test, {_d(run, 'waves.hs_worst6')} "
-            f"worst of seeds 0-5, spread {_d(run, 'waves.hs_spread6')} over them; "
+    return (f"{_d(run, 'waves.hs_seed0')} for seed 0 of the test; over seeds 0-5 mean "
+            f"{_d(run, 'waves.hs_mean6')}, spread {_d(run, 'waves.hs_spread6')} (the sampling "
+            f"error of one record), worst {_d(run, 'waves.hs_worst6')}; over seeds 0-23 worst "
+            f"{_d(run, 'waves.hs_worst24')}, which is why 3 % is the bound of one record and the "
+            f"mean is checked against 3 standard errors; "
             f"`wakefield validate --only waves.jonswap_records`")  # fmt: skip
 
 
@@ -380,7 +389,7 @@ def _physics_cost(run: dict[str, Any]) -> str:
     for n in (1, 10, 100, 1000):
         us = _get(run, f"benchmarks.fleet_{n}_us")
         pb = run["by_id"].get(f"benchmarks.fleet_{n}_pybullet_ratio")
-        rows.append(f"| {n} | {us.display()} | {1e3 / (us.value * n):.2f} | "
+        rows.append(f"| {n} | {us.display()} | {1e3 / (us.value * n):.1f} | "
                     f"{pb.display() if pb and pb.value else 'not run'} |")  # fmt: skip
     rows += ["", f"Machine and date: {_stamp(run)} (`wakefield validate --full --only "
              "benchmarks.physics`)."]  # fmt: skip
@@ -408,6 +417,18 @@ def _bridge(run: dict[str, Any]) -> str:
             f"| {_d(run, 'experiments.bridge_time_full')}")  # fmt: skip
 
 
+def _interop(run: dict[str, Any]) -> str:
+    from wakefield.validate.interop import SUITES
+
+    rows = ["| test file | what the other side is | passed | failed | skipped |",
+            "|---|---|---:|---:|---:|"]  # fmt: skip
+    for key, (path, what) in SUITES.items():
+        r = _get(run, f"interop.{key}")
+        d = r.details
+        rows.append(f"| `{path}` | {what} | {d['passed']} | {d['failed']} | {d['skipped']} |")
+    return "\n".join(rows)
+
+
 def _time_full(run: dict[str, Any]) -> str:
     return f"{run['wall_s'] / 60:.0f} min ({run['started'][:10]}, {run['jobs']} processes)"
 
@@ -427,6 +448,7 @@ REGIONS: dict[str, Table | Text] = {
                                  "experiments.bridge_waypoints_full",
                                  "experiments.bridge_time_full")),
     "time-full": Text(_time_full, ()),
+    "interop": Text(_interop, ()),
     "reproduces": REPRODUCES,
     "physics-checks": PHYSICS,
     "league": Text(_league, tuple(f"experiments.league_{c}_{k}" for c in ("los", "orientation")
@@ -437,11 +459,23 @@ REGIONS: dict[str, Table | Text] = {
     "exp-field-trial": Text(_field_trial, ("experiments.field_trial_airboat",
                                            "experiments.field_trial_differential",
                                            "experiments.field_trial_rudder",
-                                           "experiments.field_trial_t90")),
+                                           "experiments.field_trial_t90",
+                                           "experiments.field_trial_airboat_t90",
+                                           "experiments.field_trial_rudder_t90")),
     "exp-upstream": Text(_boats_table("upstream"), _boat_ids("upstream")),
     "exp-disturbances": Text(_boats_table("disturbances"), _boat_ids("disturbances")),
     "exp-sail-polar": Text(_polar, ("experiments.sail_no_go_full",)),
-    "waves-hs": Text(_waves_hs, ("waves.hs_seed0", "waves.hs_worst6", "waves.hs_spread6")),
+    "waves-hs": Text(_waves_hs, ("waves.hs_seed0", "waves.hs_mean6", "waves.hs_spread6",
+                                 "waves.hs_worst6", "waves.hs_worst24")),
+    "waves-peak": Text(
+        lambda r: f"seed 0 {_d(r, 'waves.peak_energy_seed0')}, worst of seeds 0-5 "
+        f"{_d(r, 'waves.peak_energy_worst6')}",
+        ("waves.peak_energy_seed0", "waves.peak_energy_worst6"),
+    ),
+    "waves-dir": Text(
+        lambda r: f"{_d(r, 'waves.direction_worst6')} worst of seeds 0-5",
+        ("waves.direction_worst6",),
+    ),
 }  # fmt: skip
 
 
