@@ -227,37 +227,38 @@ def river_crossing(ctx: Context) -> list[Result]:
 @check("experiments", cost=6.0)
 def bridge_inspection(ctx: Context) -> list[Result]:
     """bridge-inspection (seed Sec. 5.5): collisions lie on the pillars' surfaces."""
-    full = ctx.full
-    doc = _run(ctx, "bridge-inspection", boats=["differential"], duration=None if full else 40.0,
-               scenario=_scenario("exp_bridge_inspection.yaml"))  # fmt: skip
-    r = doc["results"]["differential"]
     pillars = {"pillar_north": (0.0, 5.0), "pillar_south": (0.0, -5.0)}
-    dev = [abs(math.hypot(e["position"][0] - pillars[e["obstacle"]][0],
-                          e["position"][1] - pillars[e["obstacle"]][1]) - 1.0)
-           for e in r["collision_events"]]  # fmt: skip
-    tag = "whole mission" if full else "first 40 s"
-    out = [
-        Result(f"experiments.bridge_contact_on_pillar{'_full' if full else ''}",
-               f"bridge-inspection ({tag}): contact points' distance from the pillar surface, "
-               "worst", max(dev) if dev else 0.0, "m", tol=0.05, tol_kind="le", fmt=".3f",
-               ref_text="radius 1 m", test=f"{T_EXP}::test_bridge_inspection_collisions_on_the_"
-               "pillars", full_only=full, details={"collisions": r["collisions"]}),
-        Result(f"experiments.bridge_photo_points{'_full' if full else ''}",
-               f"bridge-inspection ({tag}): photo points reached of 8", r["photo_points_reached"],
-               "", tol_kind="info", fmt=".0f", full_only=full),
-    ]  # fmt: skip
-    if full:
-        ev = r["collision_events"]
+    out = []
+    for full in (False, True) if ctx.full else (False,):
+        doc = _run(ctx, "bridge-inspection", "bridge-full" if full else "bridge-40s",
+                   boats=["differential"], duration=None if full else 40.0,
+                   scenario=_scenario("exp_bridge_inspection.yaml"))  # fmt: skip
+        r = doc["results"]["differential"]
+        dev = [abs(math.hypot(e["position"][0] - pillars[e["obstacle"]][0],
+                              e["position"][1] - pillars[e["obstacle"]][1]) - 1.0)
+               for e in r["collision_events"]]  # fmt: skip
+        tag, sfx = ("whole mission", "_full") if full else ("first 40 s", "")
         out += [
-            Result("experiments.bridge_collisions_full", "bridge-inspection (whole mission): "
-                   "collisions", r["collisions"], "", tol_kind="info", fmt=".0f", full_only=True,
-                   details={"events": ev}),
-            Result("experiments.bridge_waypoints_full", "bridge-inspection (whole mission): "
-                   "waypoints passed in order", r["waypoints_passed_in_order"], "",
-                   tol_kind="info", fmt=".0f", full_only=True),
-            Result("experiments.bridge_time_full", "bridge-inspection (whole mission): time",
-                   r["time_s"], "s", tol_kind="info", fmt=".0f", full_only=True),
+            Result(f"experiments.bridge_contact_on_pillar{sfx}", f"bridge-inspection ({tag}): "
+                   "contact points' distance from the pillar surface, worst",
+                   max(dev) if dev else 0.0, "m", tol=0.05, tol_kind="le", fmt=".3f",
+                   ref_text="radius 1 m", test=f"{T_EXP}::test_bridge_inspection_collisions_on_"
+                   "the_pillars", full_only=full, details={"collisions": r["collisions"]}),
+            Result(f"experiments.bridge_photo_points{sfx}", f"bridge-inspection ({tag}): photo "
+                   "points reached of 8", r["photo_points_reached"], "", tol_kind="info",
+                   fmt=".0f", full_only=full),
         ]  # fmt: skip
+        if full:
+            out += [
+                Result("experiments.bridge_collisions_full", "bridge-inspection (whole "
+                       "mission): collisions", r["collisions"], "", tol_kind="info", fmt=".0f",
+                       full_only=True, details={"events": r["collision_events"]}),
+                Result("experiments.bridge_waypoints_full", "bridge-inspection (whole "
+                       "mission): waypoints passed in order", r["waypoints_passed_in_order"],
+                       "", tol_kind="info", fmt=".0f", full_only=True),
+                Result("experiments.bridge_time_full", "bridge-inspection (whole mission): "
+                       "time", r["time_s"], "s", tol_kind="info", fmt=".0f", full_only=True),
+            ]  # fmt: skip
     return out
 
 

@@ -56,8 +56,16 @@ def _pytest(path: str) -> tuple[int, int, int, str]:
         cwd=REPO, capture_output=True, text=True, env=dict(os.environ), check=False,
     )  # fmt: skip
     tail = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr[-500:]
-    n = {k: int(v) for v, k in re.findall(r"(\d+) (passed|failed|skipped|error)", tail)}
-    return n.get("passed", 0), n.get("failed", 0) + n.get("error", 0), n.get("skipped", 0), tail
+    n = {k: int(v) for v, k in re.findall(r"(\d+) (passed|failed|skipped|errors?)", tail)}
+    bad = n.get("failed", 0) + n.get("error", 0) + n.get("errors", 0)
+    if bad:  # keep the reasons in the run file
+        tail += (
+            "\n"
+            + "\n".join(
+                x for x in r.stdout.splitlines() if x.startswith(("E ", "FAILED", "ERROR"))
+            )[:4000]
+        )
+    return n.get("passed", 0), bad, n.get("skipped", 0), tail
 
 
 def _make(key: str, path: str, what: str):

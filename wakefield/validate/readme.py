@@ -138,7 +138,7 @@ REPRODUCES = Table((
         ("water.hecras_reference_points",), reference="the results file (needs the shared "
         "data)"),
     Row("sailboat no-go half-angle (3 m/s wind, courses 0/15/45/90°, 30 s)",
-        ("experiments.sail_no_go",)),
+        ("experiments.sail_no_go",), reference="about 30° (seed Fig. 10)"),
     Row("upstream, along the bank vs mid-river (seed Fig. 9): mean speed over ground",
         ("experiments.upstream_differential_bank_sog", "experiments.upstream_differential_mid_sog"),
         reference="1.41 m/s − the local current; bank faster"),

@@ -82,20 +82,12 @@ def kaimal_gusts(ctx: Context) -> list[Result]:
         spec.append([P[(f >= lo) & (f < hi)].sum() / S[(f >= lo) & (f < hi)].sum()
                      for lo, hi in zip(edges[:-1], edges[1:], strict=True)])  # fmt: skip
     rec_var = np.array(rec_var)
-    win_var = np.array(win_var)
-    spec = np.array(spec)
-    wv_mean = float(win_var.mean())
-    wv_se = float(win_var.std(ddof=1) / math.sqrt(win_var.size))
-    sp_mean = spec.mean(axis=0)
-    sp_se = spec.std(axis=0, ddof=1) / math.sqrt(n_seeds)
-    worst = int(np.argmax(np.abs(sp_mean - 1.0)))
-    tag = f"{n_seeds} seeds"
     out = [
         Result("wind.gust_sample_agreement", "gusts: sample() vs the record (|Δu|, m/s)",
                agree, "m/s", tol=1e-9, tol_kind="le", fmt=".1e", ref_text="same series",
                test=f"{T_WIND}::test_gusts_have_the_target_std_over_a_long_record"),
         Result("wind.gust_record_variance", "gusts, unscaled record: variance / σ² vs the "
-               "Kaimal integral over the record's lines", float(rec_var.max()), "",
+               "Kaimal integral over the record's lines", float(rec_var[:32].max()), "",
                reference=band_ref, ref_text="∫S df closed form", tol=1e-3, tol_kind="rel",
                fmt=".4f", test=f"{T_WIND}::test_gust_spectrum_follows_kaimal",
                details={"spread_over_seeds": float(rec_var.max() - rec_var.min()),
@@ -103,25 +95,37 @@ def kaimal_gusts(ctx: Context) -> list[Result]:
                note="deterministic amplitudes √(2 S(f_k) df): the record variance does not "
                "depend on the seed (spread over seeds is round-off), so this checks the "
                "amplitudes and the FFT scaling against the spectrum's closed-form integral"),
-        Result(f"wind.gust_window_variance{'_full' if ctx.full else ''}", "gusts, unscaled: "
-               f"variance over 10-min windows / σ², mean over {win_var.size} windows "
-               f"({tag})", wv_mean, "", reference=w_ref,
-               ref_text="∫S (1 − sinc²(π f W)) df", tol=max(3 * wv_se / w_ref, 1e-3),
-               tol_kind="rel", fmt=".4f", test=f"{T_WIND}::test_gusts_have_the_target_std_"
-               "over_a_long_record", details={"standard_error": wv_se, "windows": win_var.size},
-               note=f"tolerance: 3 standard errors of the mean ({wv_se:.4f}, the sampling "
-               "error of the windows); one window's standard deviation scatters by "
-               f"{50 * win_var.std(ddof=1) / wv_mean:.1f} %"),
-        Result(f"wind.gust_spectrum{'_full' if ctx.full else ''}", "gusts, unscaled: Welch / "
-               f"Kaimal in five bands of 0.02-2 Hz, worst band mean over {tag} − 1",
-               float(sp_mean[worst] - 1.0), "%", reference=0.0, ref_text="Kaimal S(f)",
-               tol=float(max(3 * sp_se[worst], 0.01)) + 0.02, tol_kind="abs", fmt="+.1f",
-               scale=100.0, test=f"{T_WIND}::test_gust_spectrum_follows_kaimal",
-               details={"band_edges_hz": edges.tolist(), "mean": sp_mean.tolist(),
-                        "standard_error": sp_se.tolist()},
-               note="tolerance: 3 standard errors over the seeds plus 2 % for the Hann "
-               "window's leakage at the low band (4096-sample segments, 0.005 Hz bins)"),
     ]  # fmt: skip
+    per_seed = len(win_var) // n_seeds
+    for n, sfx in ((32, ""), (128, "_full")) if ctx.full else ((32, ""),):
+        wv = np.array(win_var[: n * per_seed])
+        sp = np.array(spec[:n])
+        wv_mean = float(wv.mean())
+        wv_se = float(wv.std(ddof=1) / math.sqrt(wv.size))
+        sp_mean = sp.mean(axis=0)
+        sp_se = sp.std(axis=0, ddof=1) / math.sqrt(n)
+        worst = int(np.argmax(np.abs(sp_mean - 1.0)))
+        full = bool(sfx)
+        out += [
+            Result(f"wind.gust_window_variance{sfx}", "gusts, unscaled: variance over 10-min "
+                   f"windows / σ², mean over {wv.size} windows ({n} seeds)", wv_mean, "",
+                   reference=w_ref, ref_text="∫S (1 − sinc²(π f W)) df",
+                   tol=max(3 * wv_se / w_ref, 1e-3), tol_kind="rel", fmt=".4f", full_only=full,
+                   test=f"{T_WIND}::test_gusts_have_the_target_std_over_a_long_record",
+                   details={"standard_error": wv_se, "windows": int(wv.size)},
+                   note=f"tolerance: 3 standard errors of the mean ({wv_se:.4f}, the sampling "
+                   "error of the windows); one window's standard deviation scatters by "
+                   f"{50 * wv.std(ddof=1) / wv_mean:.1f} %"),
+            Result(f"wind.gust_spectrum{sfx}", "gusts, unscaled: Welch / Kaimal in five bands "
+                   f"of 0.02-2 Hz, worst band mean over {n} seeds − 1",
+                   float(sp_mean[worst] - 1.0), "%", reference=0.0, ref_text="Kaimal S(f)",
+                   tol=float(3 * sp_se[worst]) + 0.01, tol_kind="abs", fmt="+.1f",
+                   scale=100.0, full_only=full, test=f"{T_WIND}::test_gust_spectrum_follows_"
+                   "kaimal", details={"band_edges_hz": edges.tolist(), "mean": sp_mean.tolist(),
+                                      "standard_error": sp_se.tolist()},
+                   note="tolerance: 3 standard errors over the seeds plus 1 % for the Hann "
+                   "window's leakage at the low band (4096-sample segments, 0.005 Hz bins)"),
+        ]  # fmt: skip
     _plot(ctx, g0)
     return out
 
