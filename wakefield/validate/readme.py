@@ -100,6 +100,7 @@ def render_table(t: Table, run: dict[str, Any]) -> str:
         if t.with_test:
             tests = dict.fromkeys(r.test.split("::")[-1] for r in rs if r.test)
             cells.append(", ".join(f"`{x}`" for x in tests))
+        cells = [c.replace("|", "\\|") for c in cells]  # |x| in a label is not a cell border
         lines.append("| " + " | ".join(cells[: len(t.heads)]) + " |")
     return "\n".join(lines)
 
@@ -212,6 +213,8 @@ PHYSICS = Table(
                 "physics.pillar_speed",
                 "physics.pillar_penetration",
             ),
+            reference="one contact episode; rigid-body momentum change; coasting closed form "
+            "u0 / (1 + d·gap / M); no tunnelling",
         ),
         Row(
             "pressed on a quay wall at full thrust: contact force", ("physics.quay_contact_force",)
