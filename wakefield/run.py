@@ -118,6 +118,7 @@ def run_inproc(loaded: LoadedScenario, out: Path, *, progress: bool = True) -> d
     finally:
         bar.close()
         try:
+            on_events(sim.pop_events())  # the last steps' events (collisions, NaN samples)
             summary = rec.close(
                 status=status,
                 error=error,
