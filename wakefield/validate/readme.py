@@ -282,8 +282,6 @@ SPEED_IDS = ("benchmarks.demo_us_per_step", "benchmarks.demo_rtf", "benchmarks.d
              "benchmarks.services_rtf_ratio")  # fmt: skip
 
 
-
-
 def _boats_table(kind: str) -> Callable[[dict[str, Any]], str]:
     boats = ("differential", "rudder", "airboat")
 
