@@ -26,7 +26,11 @@ def _boat(name: str, **hydro):
     from wakefield.config.boat import load_boat
     from wakefield.models.sensors import SensorsConfig
 
-    b = load_boat(BOATS / f"{name}.yaml").model_copy(update={"sensors": SensorsConfig()})
+    # no battery: the closed forms and the seed's model have none (its sag is checked by
+    # tests/test_battery_physics.py)
+    b = load_boat(BOATS / f"{name}.yaml").model_copy(
+        update={"sensors": SensorsConfig(), "battery": None}
+    )
     if hydro:
         b = b.model_copy(update={"hydrodynamics": b.hydrodynamics.model_copy(update=hydro)})
     return b
