@@ -20,7 +20,10 @@ BOATS = Path(__file__).resolve().parents[1] / "boats"
 
 
 def _boat(name: str):
-    return load_boat(BOATS / f"{name}.yaml").model_copy(update={"sensors": SensorsConfig()})
+    # no battery: the seed's model and the closed forms have none (its sag: test_battery_physics)
+    return load_boat(BOATS / f"{name}.yaml").model_copy(
+        update={"sensors": SensorsConfig(), "battery": None}
+    )
 
 
 def _run(name: str, cmd: dict, duration: float, dt: float = 0.002, every: float = 0.1):
