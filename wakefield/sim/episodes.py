@@ -158,9 +158,12 @@ class Episodes:
         t0 = time.perf_counter()
         ready = [e for e in due if self._ahead.get(e, (None,))[0] == self.k]
         fresh = [e for e in due if e not in ready]
+        groups: dict[int, tuple[Any, dict, list[int]]] = {}  # asked together: held together
         for e in ready:
             _, req, samples = self._ahead.pop(e)
-            self.world.set_fields(samples, self.world.t, boats=[e], request=req)
+            groups.setdefault(id(req), (req, samples, []))[2].append(e)
+        for req, samples, boats in groups.values():
+            self.world.set_fields(samples, self.world.t, boats=boats, request=req)
         if fresh:
             req = self.world.field_request()
             samples = self._sample(req, fresh, [self.t(e) for e in fresh])
