@@ -631,7 +631,6 @@ class World:
         req = FieldRequest(out, out["waves"][:, :2].copy(), len(f))
         self._last_request = req
         return req
-        return out
 
     def _take(self, sample: Mapping[str, np.ndarray], kind: str, key: str, n: int, shape: tuple):
         if key not in sample:

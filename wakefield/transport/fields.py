@@ -410,6 +410,20 @@ def _reply_error(reply: zenoh.Reply) -> tuple[str, bool]:
         return "unreadable error reply", False
 
 
+def _reply_payload(replies: list[zenoh.Reply], key: str, timeout: float) -> bytes:
+    """The payload of the first reply; ``_UnansweredError`` when there is none or the service
+    says it is busy (worth asking again), ``ServiceError`` for any other error reply."""
+    if not replies:
+        raise _UnansweredError(f"no reply on {key} within {timeout} s (is the service up?)")
+    rep = replies[0]
+    if rep.ok is None:
+        text, retry = _reply_error(rep)
+        if retry:
+            raise _UnansweredError(f"{key}: {text}")
+        raise ServiceError(f"{key}: {text}")
+    return rep.ok.payload.to_bytes()
+
+
 class RemoteField:
     """The client side: a ``Field`` whose values come from a queryable.
 
@@ -451,15 +465,7 @@ class RemoteField:
     def _get(self, key: str, payload: bytes, timeout: float | None = None) -> bytes:
         timeout = self._timeout if timeout is None else timeout
         replies = list(self._session.get(key, payload=payload, timeout=timeout))
-        if not replies:
-            raise _UnansweredError(f"no reply on {key} within {timeout} s (is the service up?)")
-        rep = replies[0]
-        if rep.ok is None:
-            text, retry = _reply_error(rep)
-            if retry:
-                raise _UnansweredError(f"{key}: {text}")
-            raise ServiceError(f"{key}: {text}")
-        return rep.ok.payload.to_bytes()
+        return _reply_payload(replies, key, timeout)
 
     def _ask(
         self, key: str, payload: bytes, t: float, failed: _UnansweredError | None = None
@@ -530,19 +536,8 @@ class RemoteField:
         handler = self._querier.get(payload=payload)
 
         def result() -> dict[str, np.ndarray]:
-            replies = list(handler)
             try:
-                if not replies:
-                    raise _UnansweredError(
-                        f"no reply on {key} within {self._timeout} s (is the service up?)"
-                    )
-                rep = replies[0]
-                if rep.ok is None:
-                    text, retry = _reply_error(rep)
-                    if retry:
-                        raise _UnansweredError(f"{key}: {text}")
-                    raise ServiceError(f"{key}: {text}")
-                data = rep.ok.payload.to_bytes()
+                data = _reply_payload(list(handler), key, self._timeout)
             except _UnansweredError as exc:
                 if self._retry_for <= 0:
                     raise
