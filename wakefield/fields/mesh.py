@@ -76,6 +76,28 @@ def fill_buckets(
     return start, items
 
 
+def pack_transforms(T: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Per simplex (S, d*d + d): the rows of ``T`` (S, d, d), then ``r`` (S, d)."""
+    return np.ascontiguousarray(np.concatenate([T.reshape(T.shape[0], -1), r], axis=1))
+
+
+def node_records(
+    vel: np.ndarray, depth: np.ndarray | None = None, scalar: np.ndarray | None = None
+) -> np.ndarray:
+    """The node-major record ``layered_sample`` reads, (n, nt, 2 + 2 nl): per node output the
+    depth (0 if none), the extra scalar (0 if none), then (u, v) of each level; from ``vel``
+    (n, nt, nl, 2), ``depth`` and ``scalar`` (n, nt).  The two outputs that bracket a time
+    are then next to each other in memory (one cache line for a one-level field)."""
+    n, nt, nl, _ = vel.shape
+    rec = np.zeros((n, nt, 2 + 2 * nl))
+    if depth is not None:
+        rec[:, :, 0] = depth
+    if scalar is not None:
+        rec[:, :, 1] = scalar
+    rec[:, :, 2:] = vel.reshape(n, nt, 2 * nl)
+    return rec
+
+
 class SimplexLocator:
     """Buckets over triangles (d = 2) or tetrahedra (d = 3); see the module docstring.
 
@@ -151,26 +173,33 @@ class SimplexLocator:
         self.nb = nb
         self.inv_h = nb / span
         self.start, self.items = fill_buckets(bmin, bmax, lo, self.inv_h, nb, good)
+        # one record per simplex for the kernels, ``T`` row by row then ``r`` (one or two
+        # cache lines per simplex visited instead of one per array)
+        self.TR = pack_transforms(self.T, self.r)
+        self.TRw = self.TR if location_corners is None else pack_transforms(self.Tw, self.rw)
 
     def arrays(self) -> tuple:
-        """The locator as plain arrays, in the order the kernels take them."""
-        return (self.lo, self.inv_h, self.nb, self.start, self.items, self.T, self.r)
+        """The locator as plain arrays, in the order the kernels take them: ``lo, inv_h, nb,
+        start, items, TR`` (location records), ``TRw`` (weight records)."""
+        return (self.lo, self.inv_h, self.nb, self.start, self.items, self.TR, self.TRw)
 
     def locate(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Simplex of each point (the caller's index; -1: none) and its barycentric weights
         (N, d+1), from the true corners."""
         q = np.ascontiguousarray(q, dtype=np.float64)
+        if q.ndim != 2 or q.shape[1] != self.d:
+            raise ValueError(f"points must be (N, {self.d}), got {q.shape}")
         simplex = np.empty(q.shape[0], dtype=np.int64)
         bary = np.zeros((q.shape[0], self.d + 1))
-        _locate(q, *self.arrays(), self.Tw, self.rw, simplex, bary)
+        _locate(q, *self.arrays(), simplex, bary)
         found = simplex >= 0
         simplex[found] = self.perm[simplex[found]]
         return simplex, bary
 
 
 @numba.njit(cache=True)
-def find2(x, y, lo, inv_h, nb, start, items, T, r):  # pragma: no cover - compiled
-    """The first triangle containing (x, y) and its location weights, or -1."""
+def find2(x, y, lo, inv_h, nb, start, items, TR):  # pragma: no cover - compiled
+    """The first triangle containing (x, y), or -1 (``TR``: ``pack_transforms``)."""
     fi = (x - lo[0]) * inv_h[0]
     fj = (y - lo[1]) * inv_h[1]
     if not (fi >= 0.0 and fj >= 0.0 and fi <= nb[0] and fj <= nb[1]):
@@ -180,12 +209,12 @@ def find2(x, y, lo, inv_h, nb, start, items, T, r):  # pragma: no cover - compil
     b = j * nb[0] + i
     for m in range(start[b], start[b + 1]):
         s = items[m]
-        dx = x - r[s, 0]
-        dy = y - r[s, 1]
-        b0 = T[s, 0, 0] * dx + T[s, 0, 1] * dy
+        dx = x - TR[s, 4]
+        dy = y - TR[s, 5]
+        b0 = TR[s, 0] * dx + TR[s, 1] * dy
         if b0 < -EPS:
             continue
-        b1 = T[s, 1, 0] * dx + T[s, 1, 1] * dy
+        b1 = TR[s, 2] * dx + TR[s, 3] * dy
         if b1 < -EPS or 1.0 - b0 - b1 < -EPS:
             continue
         return s
@@ -193,7 +222,7 @@ def find2(x, y, lo, inv_h, nb, start, items, T, r):  # pragma: no cover - compil
 
 
 @numba.njit(cache=True)
-def find3(x, y, z, lo, inv_h, nb, start, items, T, r):  # pragma: no cover - compiled
+def find3(x, y, z, lo, inv_h, nb, start, items, TR):  # pragma: no cover - compiled
     """The first tetrahedron containing (x, y, z), or -1."""
     fi = (x - lo[0]) * inv_h[0]
     fj = (y - lo[1]) * inv_h[1]
@@ -206,16 +235,16 @@ def find3(x, y, z, lo, inv_h, nb, start, items, T, r):  # pragma: no cover - com
     b = (k * nb[1] + j) * nb[0] + i
     for m in range(start[b], start[b + 1]):
         s = items[m]
-        dx = x - r[s, 0]
-        dy = y - r[s, 1]
-        dz = z - r[s, 2]
-        b0 = T[s, 0, 0] * dx + T[s, 0, 1] * dy + T[s, 0, 2] * dz
+        dx = x - TR[s, 9]
+        dy = y - TR[s, 10]
+        dz = z - TR[s, 11]
+        b0 = TR[s, 0] * dx + TR[s, 1] * dy + TR[s, 2] * dz
         if b0 < -EPS:
             continue
-        b1 = T[s, 1, 0] * dx + T[s, 1, 1] * dy + T[s, 1, 2] * dz
+        b1 = TR[s, 3] * dx + TR[s, 4] * dy + TR[s, 5] * dz
         if b1 < -EPS:
             continue
-        b2 = T[s, 2, 0] * dx + T[s, 2, 1] * dy + T[s, 2, 2] * dz
+        b2 = TR[s, 6] * dx + TR[s, 7] * dy + TR[s, 8] * dz
         if b2 < -EPS or 1.0 - b0 - b1 - b2 < -EPS:
             continue
         return s
@@ -223,13 +252,13 @@ def find3(x, y, z, lo, inv_h, nb, start, items, T, r):  # pragma: no cover - com
 
 
 @numba.njit(cache=True)
-def _locate(q, lo, inv_h, nb, start, items, T, r, Tw, rw, simplex, bary):  # pragma: no cover
+def _locate(q, lo, inv_h, nb, start, items, TR, TRw, simplex, bary):  # pragma: no cover
     d = q.shape[1]
     for n in range(q.shape[0]):
         if d == 2:
-            s = find2(q[n, 0], q[n, 1], lo, inv_h, nb, start, items, T, r)
+            s = find2(q[n, 0], q[n, 1], lo, inv_h, nb, start, items, TR)
         else:
-            s = find3(q[n, 0], q[n, 1], q[n, 2], lo, inv_h, nb, start, items, T, r)
+            s = find3(q[n, 0], q[n, 1], q[n, 2], lo, inv_h, nb, start, items, TR)
         simplex[n] = s
         if s < 0:
             continue
@@ -237,21 +266,24 @@ def _locate(q, lo, inv_h, nb, start, items, T, r, Tw, rw, simplex, bary):  # pra
         for a in range(d):
             v = 0.0
             for c in range(d):
-                v += Tw[s, a, c] * (q[n, c] - rw[s, c])
+                v += TRw[s, a * d + c] * (q[n, c] - TRw[s, d * d + c])
             bary[n, a] = v
             acc += v
         bary[n, d] = 1.0 - acc
 
 
+SORT_MIN = 2048  # batches from this size are sampled in bucket order
+
+
 @numba.njit(cache=True)
 def bucket_order(q, lo, inv_h, nb):  # pragma: no cover - compiled
     """The points (N, >= d) in bucket order (a counting sort, O(N)): consecutive points then read
-    the same simplices and nodes, which keeps them in cache (2-3x faster for scattered
-    batches).  Small batches keep their own order."""
+    the same simplices and nodes, which keeps them in cache.  Batches smaller than ``SORT_MIN``
+    keep their own order."""
     n = q.shape[0]
     d = nb.size  # the grid's dimensions (q may carry more columns, e.g. z)
     order = np.arange(n)
-    if n < 2048:
+    if n < SORT_MIN:
         return order
     nbt = 1
     for c in range(d):
@@ -280,50 +312,74 @@ def bucket_order(q, lo, inv_h, nb):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _column(vel, zlev, lev_lo, kz, k, node, z):  # pragma: no cover - compiled
+def take_rows(a, order):  # pragma: no cover - compiled
+    """``a[order]`` (N, k), C-contiguous."""
+    out = np.empty((order.size, a.shape[1]), dtype=a.dtype)
+    for i in range(order.size):
+        p = order[i]
+        for c in range(a.shape[1]):
+            out[i, c] = a[p, c]
+    return out
+
+
+@numba.njit(cache=True)
+def put_rows(src, order, dst):  # pragma: no cover - compiled
+    """``dst[order] = src`` for (N, k) arrays."""
+    for i in range(order.size):
+        p = order[i]
+        for c in range(src.shape[1]):
+            dst[p, c] = src[i, c]
+
+
+@numba.njit(cache=True)
+def put_items(src, order, dst):  # pragma: no cover - compiled
+    """``dst[order] = src`` for (N,) arrays."""
+    for i in range(order.size):
+        dst[order[i]] = src[i]
+
+
+@numba.njit(cache=True)
+def _column(rec, zlev, lev_lo, kz, k, node, z):  # pragma: no cover - compiled
     """Velocity (u, v) of ``node`` at output ``k`` and height ``z``: linear between the levels of
-    its column (ascending z, valid from ``lev_lo[node]``), held beyond the top and bottom."""
-    nl = vel.shape[2]
+    its column (ascending z, valid from ``lev_lo[node]``), held beyond the top and bottom;
+    ``rec`` from ``node_records`` (level m at columns 2 + 2m, 3 + 2m)."""
+    nl = zlev.shape[2]
     lo = lev_lo[node]
     top = nl - 1
     if nl - lo <= 1 or z >= zlev[node, kz, top]:
-        return vel[node, k, top, 0], vel[node, k, top, 1]
+        return rec[node, k, 2 + 2 * top], rec[node, k, 3 + 2 * top]
     if z <= zlev[node, kz, lo]:
-        return vel[node, k, lo, 0], vel[node, k, lo, 1]
+        return rec[node, k, 2 + 2 * lo], rec[node, k, 3 + 2 * lo]
     m = lo
     while m < nl - 2 and zlev[node, kz, m + 1] < z:
         m += 1
     za = zlev[node, kz, m]
     zb = zlev[node, kz, m + 1]
     f = (z - za) / (zb - za) if zb > za else 0.0
-    u = (1.0 - f) * vel[node, k, m, 0] + f * vel[node, k, m + 1, 0]
-    v = (1.0 - f) * vel[node, k, m, 1] + f * vel[node, k, m + 1, 1]
+    u = (1.0 - f) * rec[node, k, 2 + 2 * m] + f * rec[node, k, 4 + 2 * m]
+    v = (1.0 - f) * rec[node, k, 3 + 2 * m] + f * rec[node, k, 5 + 2 * m]
     return u, v
 
 
 @numba.njit(cache=True, fastmath=FAST)
-def layered_sample(
+def _layered_points(
     q,
     lo,
     inv_h,
     nb,
     start,
     items,
-    T,
-    r,
-    Tw,
-    rw,
+    TR,
+    TRw,
     tri_nodes,
     k0,
     k1,
     w,
-    vel,
+    rec,
     zlev,
     lev_lo,
-    depth,
     has_depth,
     dry_depth,
-    scalar,
     has_scalar,
     out_vel,
     out_depth,
@@ -331,24 +387,13 @@ def layered_sample(
     out_found,
     out_scalar,
 ):  # pragma: no cover - compiled
-    """Sample a node field at points ``q`` (N, 3): see the module docstring.
-
-    Node-major arrays (a node's outputs sit together in memory, so the two bracketing outputs
-    of a corner are one cache line): ``vel`` (n, nt, nl, 2) with dry node outputs zeroed;
-    ``zlev`` (n, nt or 1, nl) level heights; ``depth`` (n, nt) water depth per node output
-    (when ``has_depth``; else every found point is wet and its depth is ``inf``); ``scalar``
-    (n, nt) an extra node value interpolated alike (HEC-RAS water surface) when ``has_scalar``.
-    Outputs: velocity (N, 3), depth (N,) (``inf`` where not found), inside (N,), found (N,),
-    scalar (N,).
-    """
+    """``layered_sample`` on the points in the order given."""
     w0 = 1.0 - w
     zt = zlev.shape[1] > 1
-    one_level = vel.shape[2] == 1
-    order = bucket_order(q, lo, inv_h, nb)
-    for idx in range(q.shape[0]):
-        n = order[idx]
+    one_level = zlev.shape[2] == 1
+    for n in range(q.shape[0]):
         x, y, z = q[n, 0], q[n, 1], q[n, 2]
-        s = find2(x, y, lo, inv_h, nb, start, items, T, r)
+        s = find2(x, y, lo, inv_h, nb, start, items, TR)
         out_vel[n, 0] = 0.0
         out_vel[n, 1] = 0.0
         out_vel[n, 2] = 0.0
@@ -357,10 +402,10 @@ def layered_sample(
             out_inside[n] = False
             out_found[n] = False
             continue
-        dx = x - rw[s, 0]
-        dy = y - rw[s, 1]
-        b0 = Tw[s, 0, 0] * dx + Tw[s, 0, 1] * dy
-        b1 = Tw[s, 1, 0] * dx + Tw[s, 1, 1] * dy
+        dx = x - TRw[s, 4]
+        dy = y - TRw[s, 5]
+        b0 = TRw[s, 0] * dx + TRw[s, 1] * dy
+        b1 = TRw[s, 2] * dx + TRw[s, 3] * dy
         b2 = 1.0 - b0 - b1
         c0 = tri_nodes[s, 0]
         c1 = tri_nodes[s, 1]
@@ -368,11 +413,11 @@ def layered_sample(
         out_found[n] = True
         if has_scalar:
             out_scalar[n] = w0 * (
-                b0 * scalar[c0, k0] + b1 * scalar[c1, k0] + b2 * scalar[c2, k0]
-            ) + w * (b0 * scalar[c0, k1] + b1 * scalar[c1, k1] + b2 * scalar[c2, k1])
+                b0 * rec[c0, k0, 1] + b1 * rec[c1, k0, 1] + b2 * rec[c2, k0, 1]
+            ) + w * (b0 * rec[c0, k1, 1] + b1 * rec[c1, k1, 1] + b2 * rec[c2, k1, 1])
         if has_depth:
-            d = w0 * (b0 * depth[c0, k0] + b1 * depth[c1, k0] + b2 * depth[c2, k0]) + w * (
-                b0 * depth[c0, k1] + b1 * depth[c1, k1] + b2 * depth[c2, k1]
+            d = w0 * (b0 * rec[c0, k0, 0] + b1 * rec[c1, k0, 0] + b2 * rec[c2, k0, 0]) + w * (
+                b0 * rec[c0, k1, 0] + b1 * rec[c1, k1, 0] + b2 * rec[c2, k1, 0]
             )
             d = max(d, 0.0)
             out_depth[n] = d
@@ -393,11 +438,79 @@ def layered_sample(
                 if wk == 0.0:
                     continue
                 if one_level:  # depth-averaged: no vertical interpolation
-                    u += wk * vel[node, k, 0, 0]
-                    v += wk * vel[node, k, 0, 1]
+                    u += wk * rec[node, k, 2]
+                    v += wk * rec[node, k, 3]
                 else:
-                    uc, vc = _column(vel, zlev, lev_lo, k if zt else 0, k, node, z)
+                    uc, vc = _column(rec, zlev, lev_lo, k if zt else 0, k, node, z)
                     u += wk * uc
                     v += wk * vc
         out_vel[n, 0] = u
         out_vel[n, 1] = v
+
+
+@numba.njit(cache=True)
+def layered_sample(
+    q,
+    lo,
+    inv_h,
+    nb,
+    start,
+    items,
+    TR,
+    TRw,
+    tri_nodes,
+    k0,
+    k1,
+    w,
+    rec,
+    zlev,
+    lev_lo,
+    has_depth,
+    dry_depth,
+    has_scalar,
+    out_vel,
+    out_depth,
+    out_inside,
+    out_found,
+    out_scalar,
+):  # pragma: no cover - compiled
+    """Sample a node field at points ``q`` (N, 3): see the module docstring.
+
+    ``lo .. TRw``: ``SimplexLocator.arrays()``; ``tri_nodes`` (S, 3) the node of each corner;
+    outputs ``k0``, ``k1`` blended with weight ``w`` on ``k1``; ``rec`` (n, nt, 2 + 2 nl) from
+    ``node_records`` (dry node outputs with zero velocity); ``zlev`` (n, nt or 1, nl) level
+    heights, ascending; ``lev_lo`` (n,) the lowest valid level.  Without ``has_depth`` every found
+    point is wet and its depth is ``inf``; ``has_scalar`` interpolates the record's scalar (the
+    HEC-RAS water surface) alike.  Outputs: velocity (N, 3), depth (N,) (``inf`` where not
+    found), inside (N,), found (N,), scalar (N,; may be empty without ``has_scalar``).
+
+    Batches from ``SORT_MIN`` points are copied into bucket order, sampled there and the
+    results copied back: the sampling loop then reads and writes memory in sequence and the
+    scattered accesses are left to short copying loops (2-3x faster for scattered batches than
+    visiting the points in bucket order in place).
+    """
+    n = q.shape[0]
+    if n < SORT_MIN:
+        _layered_points(
+            q, lo, inv_h, nb, start, items, TR, TRw, tri_nodes, k0, k1, w, rec, zlev, lev_lo,
+            has_depth, dry_depth, has_scalar, out_vel, out_depth, out_inside, out_found,
+            out_scalar,
+        )  # fmt: skip
+        return
+    order = bucket_order(q, lo, inv_h, nb)
+    qs = take_rows(q, order)
+    v = np.empty((n, 3))
+    dep = np.empty(n)
+    ins = np.empty(n, dtype=np.bool_)
+    fnd = np.empty(n, dtype=np.bool_)
+    sca = np.empty(n if has_scalar else 0)
+    _layered_points(
+        qs, lo, inv_h, nb, start, items, TR, TRw, tri_nodes, k0, k1, w, rec, zlev, lev_lo,
+        has_depth, dry_depth, has_scalar, v, dep, ins, fnd, sca,
+    )  # fmt: skip
+    put_rows(v, order, out_vel)
+    put_items(dep, order, out_depth)
+    put_items(ins, order, out_inside)
+    put_items(fnd, order, out_found)
+    if has_scalar:
+        put_items(sca, order, out_scalar)

@@ -38,7 +38,7 @@ from scipy.spatial import Delaunay, QhullError
 
 from wakefield.fields.base import FieldInfo, check_points
 from wakefield.fields.guards import MAX_CURRENT_SPEED
-from wakefield.fields.mesh import SimplexLocator, layered_sample
+from wakefield.fields.mesh import SimplexLocator, layered_sample, node_records
 from wakefield.fields.water.hecras import Area, Plan, guard_plan
 
 # m, deeper than any sea: node depth of areas without a bed (served as inf)
@@ -136,23 +136,22 @@ class HecRasField:
         tri_nodes = np.concatenate(nodes) if nodes else np.zeros((0, 3), np.int64)
         self._tri_nodes = np.ascontiguousarray(tri_nodes[self._locator.perm], dtype=np.int64)
         nt = self.times.size
-        # node-major copies for the kernel (node, output, ...): see wakefield/fields/mesh.py
+        # one node-major record for the kernel (node, output, depth / surface / u, v): see
+        # wakefield/fields/mesh.py
         vel = np.concatenate([g.velocity for g in self._grids], axis=1)  # (nt, n, 2)
-        self._vel = np.ascontiguousarray(vel.transpose(1, 0, 2).reshape(offset, nt, 1, 2))
+        depth = np.concatenate(
+            [
+                g.depth if g.depth is not None else np.full(g.wet.shape, UNKNOWN_DEPTH)
+                for g in self._grids
+            ],
+            axis=1,
+        )
+        surface = np.concatenate([np.nan_to_num(g.surface) for g in self._grids], axis=1)
+        self._rec = node_records(
+            vel.transpose(1, 0, 2).reshape(offset, nt, 1, 2), depth.T, surface.T
+        )
         self._zlev = np.zeros((offset, 1, 1))
         self._lev_lo = np.zeros(offset, dtype=np.int64)
-        self._depth = np.ascontiguousarray(
-            np.concatenate(
-                [
-                    g.depth if g.depth is not None else np.full(g.wet.shape, UNKNOWN_DEPTH)
-                    for g in self._grids
-                ],
-                axis=1,
-            ).T
-        )
-        self._surface = np.ascontiguousarray(
-            np.concatenate([np.nan_to_num(g.surface) for g in self._grids], axis=1).T
-        )
         self.sample(np.zeros((1, 3)), 0.0)  # compile (or load) the kernel while building
 
     # -- placing -------------------------------------------------------------------------------
@@ -231,19 +230,15 @@ class HecRasField:
         layered_sample(
             pts,
             *loc.arrays(),
-            loc.Tw,
-            loc.rw,
             self._tri_nodes,
             k0,
             k1,
             w,
-            self._vel,
+            self._rec,
             self._zlev,
             self._lev_lo,
-            self._depth,
             True,
             self.dry_depth,
-            self._surface,
             has_surface,
             vel,
             depth,

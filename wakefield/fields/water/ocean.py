@@ -55,7 +55,7 @@ from wakefield.config.scenario import GeoOrigin
 from wakefield.errors import DataError
 from wakefield.fields.base import FieldInfo, check_points
 from wakefield.fields.guards import DEPTH_TOLERANCE, MAX_CURRENT_SPEED, GuardReport, flag
-from wakefield.fields.mesh import SimplexLocator, layered_sample
+from wakefield.fields.mesh import SimplexLocator, layered_sample, node_records
 
 # m, deeper than any sea: node depth of a surface-only product (served as inf)
 UNKNOWN_DEPTH = 1e6
@@ -880,12 +880,10 @@ class OceanField:
         tris = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
         self._locator = SimplexLocator(data.xy[tris])
         self._tri_nodes = np.ascontiguousarray(tris[self._locator.perm], dtype=np.int64)
-        nt, nl, n, _ = data.velocity.shape
-        self._vel = np.ascontiguousarray(np.transpose(data.velocity, (2, 0, 1, 3)))
+        # node-major record for the kernel (node, output, depth / - / u, v per level)
+        self._rec = node_records(np.transpose(data.velocity, (2, 0, 1, 3)), data.depth.T)
         self._zlev = np.ascontiguousarray(np.transpose(data.zlev, (2, 0, 1)))
         self._lev_lo = np.ascontiguousarray(data.lev_lo, dtype=np.int64)
-        self._depth = np.ascontiguousarray(data.depth.T)
-        self._empty = np.zeros((n, nt))
         self.sample(np.zeros((1, 3)), 0.0)  # compile (or load) the kernel while building
 
     def plan_time(self, t: float) -> float:
@@ -915,19 +913,15 @@ class OceanField:
         layered_sample(
             pts,
             *L.arrays(),
-            L.Tw,
-            L.rw,
             self._tri_nodes,
             k0,
             k1,
             w,
-            self._vel,
+            self._rec,
             self._zlev,
             self._lev_lo,
-            self._depth,
             True,
             self.dry_depth,
-            self._empty,
             False,
             vel,
             depth,
