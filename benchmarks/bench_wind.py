@@ -103,7 +103,7 @@ def _baselines(tmp: Path) -> dict[str, object]:
 
 
 def _print_row(name: str, sizes: list[int], rates: list[float]) -> None:
-    cells = "".join(f"{r:>14,.0f}" for r in rates)
+    cells = "".join(f"{r:>14,.0f}" if np.isfinite(r) else f"{'-':>14}" for r in rates)
     print(f"{name:<44}{cells}")
 
 
@@ -116,6 +116,7 @@ def _bench_zenoh(tmp: Path, specs: list[dict], sizes: list[int], repeat: int, na
     from wakefield.keys import Keys
     from wakefield.run import free_port
     from wakefield.transport import RemoteField, open_session, zenoh_config
+    from wakefield.transport.fields import MAX_QUERY_POINTS
 
     scen = tmp / f"scen_{abs(hash(name))}.yaml"
     scen.write_text(
@@ -146,7 +147,12 @@ def _bench_zenoh(tmp: Path, specs: list[dict], sizes: list[int], repeat: int, na
                     break
                 except Exception:
                     time.sleep(0.1)
-            _print_row(name, sizes, [_rate(remote.sample, n, repeat) for n in sizes])
+            rates = [
+                _rate(remote.sample, n, repeat) if n <= MAX_QUERY_POINTS else np.nan for n in sizes
+            ]
+            _print_row(name, sizes, rates)
+            if max(sizes) > MAX_QUERY_POINTS:
+                print(f"  (-: over the {MAX_QUERY_POINTS:,} points one query may hold)")
     finally:
         proc.terminate()
         try:

@@ -40,7 +40,7 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 from wakefield.errors import DataError
 from wakefield.fields.base import Field, FieldInfo, check_points
 from wakefield.fields.guards import GuardReport
-from wakefield.fields.mesh import fill_buckets, simplex_transforms
+from wakefield.fields.mesh import fill_buckets, pack_transforms, simplex_transforms
 from wakefield.fields.wind.kernels import (
     grid_sample,
     point_major,
@@ -226,6 +226,7 @@ class CfdWind:
                 np.ones(self._pts.shape[0], dtype=np.bool_),
             )
             self._pvals = point_major(self._values)
+            self._store_in_bucket_order()
             self.method = "delaunay"
         world = pts @ self._Rg.T + self.origin
         self.bounds = [world.min(axis=0).tolist(), world.max(axis=0).tolist()]
@@ -233,6 +234,39 @@ class CfdWind:
         self.sample(np.zeros((1, 3)), 0.0)  # compile (or load) the kernels while building
 
     # -- time ------------------------------------------------------------------------------
+
+    def _store_in_bucket_order(self) -> None:
+        """Renumber the simplices (by the bucket of their centroid) and the data points (by their
+        bucket) for the kernel: a walk's next simplex and the corners it reads then sit near each
+        other in memory instead of where Qhull put them.  Same walks, same results."""
+
+        def order(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            cell = np.clip(((x - self._lo) * self._inv_h).astype(np.int64), 0, self._nb - 1)
+            key = np.ravel_multi_index(cell.T[::-1], self._nb[::-1])  # x fastest, as the kernel
+            perm = np.argsort(key, kind="stable")
+            inv = np.empty_like(perm)
+            inv[perm] = np.arange(perm.size)
+            return perm, inv
+
+        pperm, pinv = order(self._pts)
+        self._pts = np.ascontiguousarray(self._pts[pperm])
+        self._pvals = np.ascontiguousarray(self._pvals[pperm])
+        self._pstart, self._pitems = fill_buckets(
+            self._pts - self._snap,
+            self._pts + self._snap,
+            self._lo,
+            self._inv_h,
+            self._nb,
+            np.ones(self._pts.shape[0], dtype=np.bool_),
+        )
+        sperm, sinv = order(self._tri.points[self._simplices].mean(axis=1))
+        self._simplices = np.ascontiguousarray(pinv[self._simplices[sperm]])
+        nbr = self._neighbors[sperm]
+        self._neighbors = np.ascontiguousarray(np.where(nbr >= 0, sinv[np.maximum(nbr, 0)], -1))
+        self._seed = np.ascontiguousarray(np.where(self._seed >= 0, sinv[self._seed], -1))
+        # one record per simplex (T row by row, then r) for the walk and for the weights
+        self._TR = pack_transforms(self._T[sperm], self._r[sperm])
+        self._TRw = pack_transforms(self._Tw[sperm], self._rw[sperm])
 
     def _time_weights(self, t: float) -> tuple[int, int, float]:
         ts = self.times
@@ -276,10 +310,8 @@ class CfdWind:
             self._seed,
             self._pstart,
             self._pitems,
-            self._T,
-            self._r,
-            self._Tw,
-            self._rw,
+            self._TR,
+            self._TRw,
             self._neighbors,
             self._simplices,
             self._pts,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from wakefield.fields.mesh import EPS, bucket_order
+from wakefield.fields.mesh import EPS, SORT_MIN, bucket_order, put_items, put_rows, take_rows
 
 
 @numba.njit(cache=True)
@@ -94,7 +94,7 @@ def grid_sample(pc, ax, ay, az, vals, i0, i1, w, tol, out, inside):  # pragma: n
 
 
 @numba.njit(cache=True)
-def _walk(q, n, s, T, r, neighbors, max_steps):  # pragma: no cover - compiled
+def _walk(q, n, s, TR, neighbors, max_steps):  # pragma: no cover - compiled
     """Visibility walk from simplex ``s`` towards point ``q[n]`` in a Delaunay triangulation:
     step into the neighbour across the face with the most negative barycentric coordinate until
     none is negative (found), a hull face is crossed (outside: -1) or ``max_steps`` (-2)."""
@@ -106,7 +106,7 @@ def _walk(q, n, s, T, r, neighbors, max_steps):  # pragma: no cover - compiled
         for a in range(d):
             v = 0.0
             for c in range(d):
-                v += T[s, a, c] * (q[n, c] - r[s, c])
+                v += TR[s, a * d + c] * (q[n, c] - TR[s, d * d + c])
             bsum += v
             if v < bmin:
                 bmin = v
@@ -123,7 +123,7 @@ def _walk(q, n, s, T, r, neighbors, max_steps):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def scattered_sample(
+def _scattered_points(
     q,
     lo,
     inv_h,
@@ -131,10 +131,8 @@ def scattered_sample(
     seed,
     pstart,
     pitems,
-    T,
-    r,
-    Tw,
-    rw,
+    TR,
+    TRw,
     neighbors,
     simplices,
     pts,
@@ -146,21 +144,11 @@ def scattered_sample(
     out,
     inside,
 ):  # pragma: no cover - compiled
-    """Linear interpolation in the simplex containing each point of ``q`` (N, d), d = 2 or 3.
-
-    Location: the bucket of the point gives a starting simplex (``seed``, the simplex at the
-    bucket's centre), then a visibility walk in the (joggled) Delaunay triangulation
-    (``T, r``, ``neighbors``); weights from the true points (``Tw, rw``).  ``pts`` (M, d) are
-    the data points, listed per bucket in ``pstart, pitems`` (in every bucket their snap ball
-    touches): a query within ``sqrt(snap2)`` of one takes its value exactly, so the data points
-    return the file's values (also on the hull).  ``vals`` (M, T, 3).
-    """
+    """``scattered_sample`` on the points in the order given."""
     d = q.shape[1]
     w0 = 1.0 - w
-    S = T.shape[0]
-    order = bucket_order(q, lo, inv_h, nb)
-    for idx in range(q.shape[0]):
-        n = order[idx]
+    S = TR.shape[0]
+    for n in range(q.shape[0]):
         hit = -1
         b = 0
         stride = 1
@@ -191,11 +179,11 @@ def scattered_sample(
             continue
         s = -1
         if ok and seed[b] >= 0:
-            s = _walk(q, n, seed[b], T, r, neighbors, 64)
+            s = _walk(q, n, seed[b], TR, neighbors, 64)
             if s == -2:  # a long walk (should not happen): scan every simplex
                 s = -1
                 for ss in range(S):
-                    if _walk(q, n, ss, T, r, neighbors, 1) == ss:
+                    if _walk(q, n, ss, TR, neighbors, 1) == ss:
                         s = ss
                         break
         if s < 0:
@@ -212,7 +200,7 @@ def scattered_sample(
             if a < d:
                 bw = 0.0
                 for c in range(d):
-                    bw += Tw[s, a, c] * (q[n, c] - rw[s, c])
+                    bw += TRw[s, a * d + c] * (q[n, c] - TRw[s, d * d + c])
                 bsum += bw
             else:
                 bw = 1.0 - bsum
@@ -222,6 +210,60 @@ def scattered_sample(
                 if w != 0.0:
                     v = w0 * v + w * vals[p, i1, c]
                 out[n, c] += bw * v
+
+
+@numba.njit(cache=True)
+def scattered_sample(
+    q,
+    lo,
+    inv_h,
+    nb,
+    seed,
+    pstart,
+    pitems,
+    TR,
+    TRw,
+    neighbors,
+    simplices,
+    pts,
+    vals,
+    snap2,
+    i0,
+    i1,
+    w,
+    out,
+    inside,
+):  # pragma: no cover - compiled
+    """Linear interpolation in the simplex containing each point of ``q`` (N, d), d = 2 or 3.
+
+    Location: the bucket of the point gives a starting simplex (``seed``, the simplex at the
+    bucket's centre), then a visibility walk in the (joggled) Delaunay triangulation
+    (``TR``, ``neighbors``); weights from the true points (``TRw``; both records from
+    ``wakefield.fields.mesh.pack_transforms``).  ``pts`` (M, d) are
+    the data points, listed per bucket in ``pstart, pitems`` (in every bucket their snap ball
+    touches): a query within ``sqrt(snap2)`` of one takes its value exactly, so the data points
+    return the file's values (also on the hull).  ``vals`` (M, T, 3).
+
+    Batches from ``SORT_MIN`` points are sampled on a copy in bucket order and the results
+    copied back (``wakefield.fields.mesh.layered_sample``).
+    """
+    n = q.shape[0]
+    if n < SORT_MIN:
+        _scattered_points(
+            q, lo, inv_h, nb, seed, pstart, pitems, TR, TRw, neighbors, simplices, pts,
+            vals, snap2, i0, i1, w, out, inside,
+        )  # fmt: skip
+        return
+    order = bucket_order(q, lo, inv_h, nb)
+    qs = take_rows(q, order)
+    o = np.empty((n, 3))
+    ins = np.empty(n, dtype=np.bool_)
+    _scattered_points(
+        qs, lo, inv_h, nb, seed, pstart, pitems, TR, TRw, neighbors, simplices, pts,
+        vals, snap2, i0, i1, w, o, ins,
+    )  # fmt: skip
+    put_rows(o, order, out)
+    put_items(ins, order, inside)
 
 
 def point_major(values: np.ndarray) -> np.ndarray:
