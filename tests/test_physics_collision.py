@@ -83,3 +83,62 @@ def test_boat_pressed_on_a_quay_wall_is_reported_as_ongoing() -> None:
     # (the boat is at rest, so no drag)
     assert -s.forces["contact"][0] == pytest.approx(22.54, rel=0.02)
     assert abs(s.nu[0]) < 1e-3
+
+
+def _scan(w: World, boat_id: str) -> list:
+    """The last laser scan of ``boat_id`` after 0.1 s more."""
+    w.step(100)
+    scans = [r for b, name, r in w.pop_sensor_readings() if b == boat_id and name == "laser"]
+    return scans[-1]["ranges"]
+
+
+def test_laser_sees_the_boats_of_its_episode_and_no_ghost() -> None:
+    # boat "a" looks east along its centreline at hull height; boat "b" lies 6 m ahead, level,
+    # heading east: the ray meets b's collision box at its stern face
+    from wakefield.models.sensors import LaserConfig
+
+    las = LaserConfig(n_rays=1, noise_std=0.0, position=(0.3, 0.0, 0.0), range_max=30.0)
+    seeing = load_boat(BOATS / "differential.yaml").model_copy(
+        update={"sensors": SensorsConfig(laser=las)}
+    )
+    blind = load_boat(BOATS / "differential.yaml").model_copy(update={"sensors": SensorsConfig()})
+    with World(PhysicsConfig(dt=0.001)) as w:
+        w.add_boat("a", seeing, StartPose())
+        w.add_boat("b", blind, StartPose(x=6.0))
+        w.add_boat("c", blind, StartPose(x=3.0), group=1)  # another episode, in the way
+        m = w.model("b")
+        r = _scan(w, "a")[0]
+        sb = w.boat_state("b")
+        cg_b = sb.position + quat_to_matrix(sb.quaternion) @ m.r_g
+        stern = cg_b[0] + w.space.shapes[1].centre[0] - w.space.shapes[1].half[0]
+        sa = w.boat_state("a")
+        laser_x = sa.position[0] + 0.3
+        # the boats pitch by a few mrad while they settle: 1 cm
+        assert r == pytest.approx(stern - laser_x, abs=0.01)
+        w.set_pose("b", (6.0, 40.0, 0.0))  # b leaves: its proxy must not stay behind
+        assert _scan(w, "a") == [None]
+        w.set_pose("b", (6.0, 0.0, 0.0))
+        assert _scan(w, "a")[0] == pytest.approx(r, abs=0.01)
+
+
+def test_ray_cull_never_hides_a_hit() -> None:
+    # rays around a rolled, pitched and yawed boat: where the cull answers "nothing to hit"
+    # pybullet, asked with the proxy in place, finds nothing either; elsewhere both agree
+    boat = load_boat(BOATS / "differential.yaml").model_copy(update={"sensors": SensorsConfig()})
+    rng = np.random.default_rng(3)
+    with World(PhysicsConfig(dt=0.001)) as w:
+        w.add_boat("a", boat, StartPose())
+        w.set_pose("a", (1.0, -2.0, 0.05), (0.2, -0.1, 0.7))
+        a = w.fleet.arrays
+        centre = a["p_g"][0]
+        hits = 0
+        for _ in range(400):
+            s = centre + rng.uniform(-1.5, 1.5, 3)
+            e = centre + rng.uniform(-1.5, 1.5, 3)
+            starts, ends = s[None], e[None]
+            got = w.space.cast_rays(starts, ends, 0, 5.0, a["p_g"], a["q"], a["radius"], a["group"])
+            w.space.place_proxies([0], a["p_g"], a["q"])
+            true = w.space.ray_fractions(starts, ends)
+            assert got[0] == true[0]
+            hits += true[0] < 1.0
+    assert 20 < hits < 380  # both cases met (31 hits with this seed)

@@ -333,9 +333,9 @@ class Laser:
         """Ray starts and ends (K, 3), world frame, for the body pose given."""
         R = _rot(quaternion)
         start = np.asarray(position_world, dtype=float) + R @ self._pos_body
-        dirs = self._dirs_body @ R.T
-        starts = np.broadcast_to(start, dirs.shape).copy()
-        return starts, starts + self.cfg.range_max * dirs
+        starts = np.empty_like(self._dirs_body)
+        starts[:] = start
+        return starts, starts + self.cfg.range_max * (self._dirs_body @ R.T)
 
     def measure(
         self, t: float, position_world: np.ndarray, quaternion: np.ndarray, ray_fn: RayFn
@@ -349,13 +349,14 @@ class Laser:
         hit = frac < 1.0
         r = np.where(hit, r + self.rng.normal(0.0, c.noise_std, r.shape) if c.noise_std else r, 0)
         ok = hit & (r >= c.range_min) & (r <= c.range_max)
+        ranges = np.where(ok, r, np.nan).tolist()
         return {
             "t": float(t),
             "angle_min": self.angle_min,
             "angle_increment": self.angle_increment,
             "range_min": c.range_min,
             "range_max": c.range_max,
-            "ranges": [float(x) if k else None for x, k in zip(r, ok, strict=True)],
+            "ranges": [x if x == x else None for x in ranges],  # NaN: no return
         }
 
 

@@ -18,6 +18,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pybullet as p
 
@@ -29,6 +30,10 @@ EPISODE_GAP_S = 0.05
 # A contact that lasts this long (a boat pressed against a wall) is reported while it goes on.
 EPISODE_MAX_S = 1.0
 _PARK = (0.0, 0.0, -1.0e4)  # where a proxy waits out of every ray's reach
+# m added to the boxes of the ray cull: obstacles' pybullet boxes (which hold its 0.04 m margin)
+# and the boats' hull boxes (their exact extents)
+_AABB_MARGIN = 0.1
+_RAY_MARGIN = 0.05
 
 
 @dataclass
@@ -70,6 +75,15 @@ class ContactSpace:
         for ob in obstacles:
             self.obstacles[self._add_obstacle(ob, self.c)] = ob.name
             self._add_obstacle(ob, self.rc)
+        # the obstacles' boxes in the ray world, for the cull of ``cast_rays``
+        rc = self.rc
+        bodies = [p.getBodyUniqueId(k, physicsClientId=rc) for k in range(p.getNumBodies(rc))]
+        boxes = [p.getAABB(b, physicsClientId=rc) for b in bodies]
+        self._ob_lo = np.array([b[0] for b in boxes], float).reshape(-1, 3) - _AABB_MARGIN
+        self._ob_hi = np.array([b[1] for b in boxes], float).reshape(-1, 3) + _AABB_MARGIN
+        self._placed: set[int] = set()  # proxies standing at a boat's pose
+        self._half = np.zeros((0, 3))  # per boat: its box's half extents and centre (from CG)
+        self._centre = np.zeros((0, 3))
         self.shapes: list[HullShape] = []
         self.groups: list[int] = []
         self.names: list[str] = []
@@ -120,6 +134,8 @@ class ContactSpace:
             useMaximalCoordinates=True, physicsClientId=self.rc,
         )  # fmt: skip
         self.proxies.append(proxy)
+        self._half = np.concatenate([self._half, [hs.half]])
+        self._centre = np.concatenate([self._centre, [hs.centre]])
         return i
 
     # -- hand-over ---------------------------------------------------------------------------
@@ -272,6 +288,28 @@ class ContactSpace:
                 self.proxies[i], list(_PARK), [0.0, 0.0, 0.0, 1.0], physicsClientId=self.rc
             )
 
+    def cast_rays(
+        self, starts: np.ndarray, ends: np.ndarray, i: int, reach: float, p_g: np.ndarray,
+        q: np.ndarray, radius: np.ndarray, group: np.ndarray,
+    ) -> np.ndarray:  # fmt: skip
+        """Hit fractions (K,) of boat ``i``'s rays against the obstacles and the boats of its
+        episode within ``reach`` (plus the bounding radii) of it, their proxies at their poses
+        (``p_g``, ``q``, ``radius``, ``group``: the fleet's arrays); every other proxy is parked.
+        When no ray meets the hull box of one of those boats or the axis-aligned box of an
+        obstacle (each widened by a margin) nothing can be hit and pybullet is not asked: all
+        fractions are 1."""
+        near = near_boats(i, reach, p_g, radius, group)
+        if not (
+            segments_meet_hulls(starts, ends, near, p_g, q, self._half, self._centre, _RAY_MARGIN)
+            or segments_meet_boxes(starts, ends, self._ob_lo, self._ob_hi)
+        ):
+            return np.ones(len(starts))
+        wanted = {int(j) for j in near}
+        self.park_proxies(sorted(self._placed - wanted))
+        self.place_proxies(sorted(wanted), p_g, q)
+        self._placed = wanted
+        return self.ray_fractions(starts, ends)
+
     def ray_fractions(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """Hit fractions (K,) of rays against the obstacles and the placed proxies (pybullet
         ``rayTestBatch``)."""
@@ -292,3 +330,89 @@ class ContactSpace:
                     p.disconnect(physicsClientId=c)
                 finally:
                     setattr(self, name, -1)
+
+
+@numba.njit(cache=True)
+def segments_meet_boxes(starts, ends, lo, hi):  # pragma: no cover - compiled
+    """True if any segment ``starts[k] -> ends[k]`` (K, 3) meets any axis-aligned box
+    ``[lo[b], hi[b]]`` (B, 3) (slab test)."""
+    for b in range(lo.shape[0]):
+        for k in range(starts.shape[0]):
+            t0 = 0.0
+            t1 = 1.0
+            for c in range(3):
+                s = starts[k, c]
+                d = ends[k, c] - s
+                if d == 0.0:
+                    if s < lo[b, c] or s > hi[b, c]:
+                        t0 = 2.0
+                        break
+                    continue
+                ta = (lo[b, c] - s) / d
+                tb = (hi[b, c] - s) / d
+                if ta > tb:
+                    ta, tb = tb, ta
+                t0 = max(t0, ta)
+                t1 = min(t1, tb)
+                if t0 > t1:
+                    break
+            if t0 <= t1:
+                return True
+    return False
+
+
+@numba.njit(cache=True)
+def near_boats(i, reach, p_g, radius, group):  # pragma: no cover - compiled
+    """The boats of boat ``i``'s group within ``reach + 2 radius + radius[i]`` of it."""
+    near = np.empty(p_g.shape[0], dtype=np.int64)
+    m = 0
+    for j in range(p_g.shape[0]):
+        if group[j] != group[i]:
+            continue
+        d2 = 0.0
+        for c in range(3):
+            d2 += (p_g[j, c] - p_g[i, c]) ** 2
+        if math.sqrt(d2) <= reach + 2.0 * radius[j] + radius[i]:
+            near[m] = j
+            m += 1
+    return near[:m]
+
+
+@numba.njit(cache=True)
+def segments_meet_hulls(starts, ends, near, p_g, q, half, centre, margin):  # pragma: no cover
+    """True if any segment meets the hull box of one of the boats ``near`` at its pose (the
+    segment taken into the box's frame, then the slab test against the half extents widened by
+    ``margin``)."""
+    lo = np.empty((1, 3))
+    hi = np.empty((1, 3))
+    s_b = np.empty((starts.shape[0], 3))
+    e_b = np.empty((starts.shape[0], 3))
+    for j in near:
+        x, y, z, w = q[j, 0], q[j, 1], q[j, 2], q[j, 3]
+        R = np.array((
+            (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
+            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
+            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)),
+        ))  # fmt: skip
+        c_w = np.empty(3)
+        for a in range(3):
+            c_w[a] = (
+                p_g[j, a] + R[a, 0] * centre[j, 0] + R[a, 1] * centre[j, 1] + R[a, 2] * centre[j, 2]
+            )
+            lo[0, a] = -half[j, a] - margin
+            hi[0, a] = half[j, a] + margin
+        for k in range(starts.shape[0]):  # R^T (p - c): world -> box frame
+            for a in range(3):
+                s_b[k, a] = (
+                    R[0, a] * (starts[k, 0] - c_w[0])
+                    + R[1, a] * (starts[k, 1] - c_w[1])
+                    + R[2, a] * (starts[k, 2] - c_w[2])
+                )
+                e_b[k, a] = (
+                    R[0, a] * (ends[k, 0] - c_w[0])
+                    + R[1, a] * (ends[k, 1] - c_w[1])
+                    + R[2, a] * (ends[k, 2] - c_w[2])
+                )
+        if segments_meet_boxes(s_b, e_b, lo, hi):
+            return True
+    return False

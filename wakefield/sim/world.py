@@ -913,18 +913,16 @@ class World:
         self._next_sensor_k = min((x[0] for x in self._sensor_next), default=1 << 62)
 
     def _ray_fn(self, i: int, reach: float):
-        """Rays of boat ``i``'s laser: the proxies of the boats of its episode within reach
-        placed at their poses, those of other episodes out of the way."""
+        """Rays of boat ``i``'s laser against the obstacles and the boats of its episode within
+        reach (their proxies at their poses); boats of other episodes are not there."""
         f = self.fleet
 
         def fn(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-            d = np.linalg.norm(f.p_g - f.p_g[i], axis=1)
-            close = np.flatnonzero(d <= reach + 2.0 * f.radius + f.radius[i])
-            mine = [int(j) for j in close if f.group[j] == f.group[i]]
-            others = [int(j) for j in close if f.group[j] != f.group[i]]
-            self.space.park_proxies(others)
-            self.space.place_proxies(mine, f.p_g, f.q)
-            return self.space.ray_fractions(starts, ends)
+            f.flush()
+            a = f.arrays
+            return self.space.cast_rays(
+                starts, ends, i, reach, a["p_g"], a["q"], a["radius"], a["group"]
+            )
 
         return fn
 
