@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -94,13 +94,21 @@ class Battery:
     current: float = 0.0
     consumed_mah: float = 0.0
 
+    # the terminal voltage of the last (soc, current) asked (a state message asks it at every
+    # output; it changes only when the pack steps)
+    _v_key: tuple[float, float] | None = field(default=None, init=False, repr=False, compare=False)
+    _v: float = field(default=0.0, init=False, repr=False, compare=False)
+
     def __post_init__(self) -> None:
         if self.soc < 0:
             self.soc = float(self.cfg.initial_soc)
 
     @property
     def voltage(self) -> float:
-        return terminal_voltage(self.soc, self.current, self.cfg)
+        key = (self.soc, self.current)
+        if key != self._v_key:
+            self._v_key, self._v = key, terminal_voltage(self.soc, self.current, self.cfg)
+        return self._v
 
     @property
     def thrust_factor(self) -> float:

@@ -611,3 +611,99 @@ def origin_kinematics(i, dt, p_g, q, lin, ang, lin_prev, ang_prev, r_g, out):
         out[2, j] = R[0, j] * w0 + R[1, j] * w1 + R[2, j] * w2
         out[3, j] = (lin[i, j] - lin_prev[i, j]) / dt + tw[j]
         out[4, j] = R[0, j] * al[0] + R[1, j] * al[1] + R[2, j] * al[2]
+
+
+@njit(cache=True)
+def state_screen(p_g, q, lin, ang, r_g, max_speed, max_rate, max_heave):  # pragma: no cover
+    """True when every boat's CG state is finite and, with the lever arm |r_g| |omega| as
+    margin, within the speed, angular-rate and heave limits (``World.check_divergence`` then
+    has nothing to report)."""
+    for i in range(p_g.shape[0]):
+        arm = math.sqrt(r_g[i, 0] ** 2 + r_g[i, 1] ** 2 + r_g[i, 2] ** 2)
+        w = math.sqrt(ang[i, 0] ** 2 + ang[i, 1] ** 2 + ang[i, 2] ** 2)
+        v = math.sqrt(lin[i, 0] ** 2 + lin[i, 1] ** 2 + lin[i, 2] ** 2)
+        finite = True
+        for c in range(3):
+            finite = finite and math.isfinite(p_g[i, c])
+        for c in range(4):
+            finite = finite and math.isfinite(q[i, c])
+        if not (finite and v + w * arm < max_speed and w < max_rate):
+            return False
+        if not abs(p_g[i, 2]) + arm < max_heave:
+            return False
+    return True
+
+
+# -- field points and held samples (World.field_request, World.set_fields) ---------------------
+@njit(cache=True)
+def field_points(q, p_g, lin, ahead, boat, local, flat):  # pragma: no cover - compiled
+    """World points (K, 3) of the body points ``local`` (K, 3, from the CG) of boats ``boat``
+    (K,): ``R local + p_g + ahead lin``; ``flat``: z = 0 (the waves' points)."""
+    out = np.empty((boat.size, 3))
+    R = np.empty((3, 3))
+    last = -1
+    for k in range(boat.size):
+        i = boat[k]
+        if i != last:
+            _rot(q[i], R)
+            last = i
+        for a in range(3):
+            x = R[a, 0] * local[k, 0] + R[a, 1] * local[k, 1] + R[a, 2] * local[k, 2]
+            out[k, a] = x + (p_g[i, a] + ahead * lin[i, a] if ahead != 0.0 else p_g[i, a])
+        if flat:
+            out[k, 2] = 0.0
+    return out
+
+
+@njit(cache=True)
+def hold_waves(
+    k_s, dt, k_origin, boat, eta, rate, slope, xy, el, sel_e, th, sel_t, rho_g,
+    el_c0, el_rate, el_slope, el_S, el_rgi, th_c0, th_rate, th_slope,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Hold a wave sample (elevation ``eta``, its rate and slope at the points ``xy``, taken
+    at step ``k_s``) for the elements ``sel_e`` and thrusters ``sel_t`` (point of each: ``el``,
+    ``th``): eta(t, xy) = c0 + eta_t t + slope . xy through the sample, t on each boat's own
+    clock (``k_origin``); ``el_S`` = (-s_x, -s_y, 1), ``el_rgi`` = rho g / |el_S|."""
+    for j in sel_e:
+        p = el[j]
+        t_own = (k_s - k_origin[boat[p]]) * dt
+        c0 = eta[p] - rate[p] * t_own - (slope[p, 0] * xy[p, 0] + slope[p, 1] * xy[p, 1])
+        el_c0[j] = c0
+        el_rate[j] = rate[p]
+        el_slope[j, 0] = slope[p, 0]
+        el_slope[j, 1] = slope[p, 1]
+        el_S[j, 0] = -slope[p, 0]
+        el_S[j, 1] = -slope[p, 1]
+        el_S[j, 2] = 1.0
+        el_rgi[j] = rho_g / math.sqrt(1.0 + slope[p, 0] ** 2 + slope[p, 1] ** 2)
+    for j in sel_t:
+        p = th[j]
+        t_own = (k_s - k_origin[boat[p]]) * dt
+        th_c0[j] = eta[p] - rate[p] * t_own - (slope[p, 0] * xy[p, 0] + slope[p, 1] * xy[p, 1])
+        th_rate[j] = rate[p]
+        th_slope[j, 0] = slope[p, 0]
+        th_slope[j, 1] = slope[p, 1]
+
+
+@njit(cache=True)
+def body_state(i, p_g, q, lin, ang, r_g):  # pragma: no cover - compiled
+    """Boat ``i``'s body-origin state (``World.boat_state``) as one array (15,): position
+    (world, 0:3), roll, pitch, yaw (3:6, zyx, Fossen eq. 2.69), nu = (u, v, w, p, q, r) (body,
+    6:12) and velocity (world, 12:15); the origin is at -R r_g from the CG."""
+    R = np.empty((3, 3))
+    _rot(q[i], R)
+    out = np.empty(15)
+    arm = np.empty(3)
+    for j in range(3):
+        arm[j] = -(R[j, 0] * r_g[i, 0] + R[j, 1] * r_g[i, 1] + R[j, 2] * r_g[i, 2])
+    c0, c1, c2 = _cross(ang[i, 0], ang[i, 1], ang[i, 2], arm[0], arm[1], arm[2])
+    v = (lin[i, 0] + c0, lin[i, 1] + c1, lin[i, 2] + c2)
+    for j in range(3):
+        out[j] = p_g[i, j] + arm[j]
+        out[6 + j] = v[0] * R[0, j] + v[1] * R[1, j] + v[2] * R[2, j]  # R^T v
+        out[9 + j] = ang[i, 0] * R[0, j] + ang[i, 1] * R[1, j] + ang[i, 2] * R[2, j]
+        out[12 + j] = v[j]
+    out[3] = math.atan2(R[2, 1], R[2, 2])
+    out[4] = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    out[5] = math.atan2(R[1, 0], R[0, 0])
+    return out

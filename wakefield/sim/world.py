@@ -32,7 +32,7 @@ from wakefield.config.scenario import GeoOrigin, Obstacle, PhysicsConfig, StartP
 from wakefield.errors import DivergenceError
 from wakefield.models.battery import Battery
 from wakefield.models.boat import SOURCES, BoatModel
-from wakefield.models.rigid_body import cross3, matrix_to_rpy, quat_to_matrix, rpy_to_quat
+from wakefield.models.rigid_body import matrix_to_rpy, quat_to_matrix, rpy_to_quat
 from wakefield.models.sensors import Gnss, Imu, Laser, sensor_rng
 from wakefield.sim import kernel
 from wakefield.sim.contacts import ContactSpace, HullShape
@@ -593,6 +593,8 @@ class World:
         empty = np.zeros(0, np.int64)
         lay["wave_el"] = cat(wave_el).astype(np.int64) if wave_el else empty
         lay["wave_th"] = cat(wave_th).astype(np.int64) if wave_th else empty
+        lay["all_e"] = np.arange(len(lay["wave_el"]))  # every element and thruster row
+        lay["all_t"] = np.arange(len(lay["wave_th"]))
         for name, pairs in (("water_foil", water_foil), ("wind_foil", wind_foil)):
             rows = cat([a for a, _ in pairs]).astype(np.int64) if pairs else empty
             dest = cat([b for _, b in pairs]).astype(np.int64) if pairs else empty
@@ -619,15 +621,14 @@ class World:
         if self._layout is None:
             self._layout = self._build_layout()
         lay, f = self._layout, self.fleet
-        R = _rotations(f.q)
-        p_g = f.p_g + ahead * f.lin if ahead else f.p_g
-        out = {}
-        for kind in ("waves", "water", "wind"):
-            b, local = lay[kind]
-            pts = np.einsum("nij,nj->ni", R[b], local) + p_g[b]
-            if kind == "waves":
-                pts[:, 2] = 0.0
-            out[kind] = pts
+        f.flush()
+        a = f.arrays
+        out = {
+            kind: kernel.field_points(
+                a["q"], a["p_g"], a["lin"], float(ahead), *lay[kind], kind == "waves"
+            )
+            for kind in ("waves", "water", "wind")
+        }
         req = FieldRequest(out, out["waves"][:, :2].copy(), len(f))
         self._last_request = req
         return req
@@ -690,8 +691,7 @@ class World:
         rho_g = self.cfg.rho_water * self.cfg.g
         el, th = lay["wave_el"], lay["wave_th"]
         if boats is None:
-            sel_e = slice(None)
-            sel_t = slice(None)
+            sel_e, sel_t = lay["all_e"], lay["all_t"]
             sel_b = slice(None)
             sel_f = {k: slice(None) for k in ("water", "wind")}
         else:
@@ -711,16 +711,12 @@ class World:
             # eta(t, xy) = c0 + eta_t t + slope . xy, through the sample at (t_s, xy_s), t on
             # each boat's own clock (integer steps: an episode replays a fresh world exactly)
             k_s = int(round(t_sample / self.dt))
-            t_own = (k_s - f.k_origin[lay["waves"][0]]) * self.dt
-            c0 = eta - rate * t_own - (slope * wave_xy).sum(axis=1)
-            e, tt = el[sel_e], th[sel_t]
-            f.el_c0[sel_e] = c0[e]
-            f.el_rate[sel_e] = rate[e]
-            f.el_slope[sel_e] = slope[e]
-            S = np.column_stack([-slope[e, 0], -slope[e, 1], np.ones(len(e))])
-            f.el_S[sel_e] = S
-            f.el_rgi[sel_e] = rho_g / np.sqrt(1.0 + slope[e, 0] ** 2 + slope[e, 1] ** 2)
-            f.th_c0[sel_t], f.th_rate[sel_t], f.th_slope[sel_t] = c0[tt], rate[tt], slope[tt]
+            a = f.arrays
+            kernel.hold_waves(
+                k_s, self.dt, a["k_origin"], lay["waves"][0], eta, rate, slope, wave_xy, el,
+                sel_e, th, sel_t, rho_g, a["el_c0"], a["el_rate"], a["el_slope"], a["el_S"],
+                a["el_rgi"], a["th_c0"], a["th_rate"], a["th_slope"],
+            )  # fmt: skip
             f.has_waves[sel_b] = True
         else:
             f.el_c0[sel_e] = 0.0
@@ -886,20 +882,14 @@ class World:
             _, e, kind, s = item
             if s.due(t):
                 i = e.index
-                if last != i:  # the body origin's kinematics, once per boat
-                    q = a["q"][i].copy()
+                if last != i:  # the body origin's kinematics, once per boat (plain floats)
+                    q = a["q"][i].tolist()
                     kin = self._kin
                     kernel.origin_kinematics(
                         i, self.dt, a["p_g"], a["q"], a["lin"], a["ang"], a["lin_prev"],
                         a["ang_prev"], a["r_g"], kin,
                     )  # fmt: skip
-                    p_o, v_o, w_b, a_o, alpha_b = (
-                        kin[0].copy(),
-                        kin[1].copy(),
-                        kin[2].copy(),
-                        (kin[3].copy()),
-                        kin[4].copy(),
-                    )
+                    p_o, v_o, w_b, a_o, alpha_b = kin.tolist()
                     last = i
                 if kind == "gnss":
                     r = s.measure(t, p_o, v_o, q, w_b)
@@ -959,15 +949,10 @@ class World:
         self.fleet.flush()
         # a cheap screen on the raw arrays (CG speeds, with the lever arm's share as margin)
         # before the exact check on the body-origin state
-        arm = np.linalg.norm(a["r_g"], axis=1) if len(a["r_g"]) else np.zeros(0)
-        w = np.linalg.norm(a["ang"], axis=1)
-        ok = (
-            np.isfinite(a["p_g"]).all()
-            and np.isfinite(a["q"]).all()
-            and np.all(np.linalg.norm(a["lin"], axis=1) + w * arm < lim.max_speed)
-            and np.all(w < lim.max_angular_rate)
-            and np.all(np.abs(a["p_g"][:, 2]) + arm < lim.max_heave)
-        )
+        ok = kernel.state_screen(
+            a["p_g"], a["q"], a["lin"], a["ang"], a["r_g"], lim.max_speed, lim.max_angular_rate,
+            lim.max_heave,
+        )  # fmt: skip
         if not ok:
             check_divergence(self.state(), lim)
 
@@ -977,12 +962,7 @@ class World:
         f = self.fleet
         f.flush()
         a = f.arrays
-        q = a["q"][i].copy()
-        R = quat_to_matrix(q)
-        arm = -(R @ a["r_g"][i])
-        ang = a["ang"][i]
-        v_o = a["lin"][i] + cross3(ang, arm)
-        nu = np.concatenate([v_o @ R, ang @ R])
+        x = kernel.body_state(i, a["p_g"], a["q"], a["lin"], a["ang"], a["r_g"])
         F = a["F_src"][i].tolist()
         forces = dict(zip(SOURCES, F, strict=True))
         forces["contact"] = self._contact[i].tolist()
@@ -995,11 +975,11 @@ class World:
         return BoatState(
             boat=boat_id,
             t=self.t,
-            position=a["p_g"][i] + arm,
-            quaternion=q,
-            rpy=matrix_to_rpy(R),
-            nu=nu,
-            velocity_world=v_o,
+            position=x[0:3],
+            quaternion=a["q"][i].copy(),
+            rpy=x[3:6],
+            nu=x[6:12],
+            velocity_world=x[12:15],
             actuators=acts,
             forces=forces,
             battery=self._entries[i].battery.as_dict() if self._entries[i].battery else None,
