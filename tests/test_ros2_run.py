@@ -103,7 +103,10 @@ def run(tmp_path_factory):
         [sys.executable, str(REPO / "deploy" / "zenoh_router.py"), "--listen", router_ep],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
-    assert "ready" in router.stdout.readline(), "the Zenoh router did not start"
+    lines = [router.stdout.readline()]
+    while lines[-1] and "ready" not in lines[-1] and len(lines) < 20:  # warnings may come first
+        lines.append(router.stdout.readline())
+    assert "ready" in lines[-1], f"the Zenoh router did not start: {''.join(lines)[-800:]}"
     out = tmp / "out"
     ros2_args = f"--ros-connect {router_ep}"
     proc = subprocess.Popen(

@@ -17,6 +17,7 @@ Only the dtypes in ``DTYPES`` travel.  Anything that does not decode exactly rai
 from __future__ import annotations
 
 import json
+import math
 import struct
 from collections.abc import Mapping
 from typing import Any
@@ -32,6 +33,7 @@ MAX_MESSAGE_BYTES = 64 * 1024 * 1024  # 64 MiB: a million points of (3,) float64
 MAX_HEADER_BYTES = 64 * 1024
 MAX_ARRAYS = 64
 DTYPES = {"<f8", "<f4", "<i8", "<i4", "<u4", "|u1", "|b1"}
+_NP_DTYPES = {s: np.dtype(s) for s in DTYPES}
 
 
 def _wire_dtype(a: np.ndarray) -> np.dtype:
@@ -105,8 +107,8 @@ def decode_arrays(
             raise ProtocolError(f"array {name!r}: dtype {dts} not allowed")
         if any(s < 0 for s in shape) or len(shape) > 8:
             raise ProtocolError(f"array {name!r}: bad shape {shape}")
-        dt = np.dtype(dts)
-        count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+        dt = _NP_DTYPES[dts]
+        count = math.prod(shape)
         size = count * dt.itemsize
         if size > n or off + size > n:
             raise ProtocolError(f"array {name!r}: {size} bytes do not fit the message")

@@ -102,6 +102,15 @@ def wait_for_tokens(session: zenoh.Session, keys: list[str], timeout: float) -> 
         time.sleep(0.05)
 
 
+def _listened(pub: zenoh.Publisher) -> bool:
+    """Whether some subscriber matches the publisher (Zenoh keeps this up to date); True when
+    it cannot tell."""
+    try:
+        return bool(pub.matching_status.matching)
+    except Exception:  # pragma: no cover - a closing session
+        return True
+
+
 class SpawnRequest(Strict):
     """A ``sim/spawn`` request: a new boat of a type the scenario declares.
 
@@ -183,6 +192,7 @@ class PhysicsService:
         mine = [b for i, b in enumerate(sc.boats) if i % shard[1] == shard[0]]
         self.sim = Simulation(loaded, self.fields, boats=mine)
         self.pubs: dict[str, zenoh.Publisher] = {}
+        self.sensor_pubs: dict[tuple[str, str], zenoh.Publisher] = {}
         self.event_pubs: dict[str, zenoh.Publisher] = {}
         for b in mine:
             self._declare_boat(b.id)
@@ -441,7 +451,9 @@ class PhysicsService:
 
     def _publish(self, t: float, states: dict[str, BoatState]) -> None:
         for boat_id, s in states.items():
-            self.pubs[boat_id].put(encode_json(s.to_dict()))
+            pub = self.pubs[boat_id]
+            if _listened(pub):  # nobody subscribed: no message to encode, send or route
+                pub.put(encode_json(s.to_dict()))
 
     def _output(self, t: float, states: dict[str, BoatState]) -> None:
         if self.recorder is not None:
@@ -458,7 +470,12 @@ class PhysicsService:
 
     def _sensors(self) -> None:
         for boat, name, reading in self.sim.pop_sensor_readings():
-            self.session.put(self.keys.boat_sensor(boat, name), encode_json(reading))
+            pub = self.sensor_pubs.get((boat, name))
+            if pub is None:
+                pub = self.session.declare_publisher(self.keys.boat_sensor(boat, name))
+                self.sensor_pubs[(boat, name)] = pub
+            if _listened(pub):
+                pub.put(encode_json(reading))
 
     def _advance_one(self) -> None:
         self._drain_commands()
