@@ -90,9 +90,9 @@ def check_points(points: Any, *, max_points: int = MAX_POINTS) -> np.ndarray:
         raise ValueError(f"points must have shape (N, 3), got {p.shape}")
     if p.shape[0] > max_points:
         raise ValueError(f"too many points: {p.shape[0]} > {max_points}")
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():  # (the array's own method: this runs on every query)
         raise ValueError("points contain NaN or infinite coordinates")
-    return np.ascontiguousarray(p)
+    return p if p.flags.c_contiguous else np.ascontiguousarray(p)
 
 
 def zero_sample(kind: str, n: int) -> dict[str, np.ndarray]:
