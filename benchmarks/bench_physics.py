@@ -29,6 +29,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -191,10 +192,15 @@ def run_command(duration: float, inproc: bool) -> dict:
                 "--duration", str(duration), "--out", str(Path(d) / "run"), "--no-progress",
                 "--no-plots"] + (["--inproc"] if inproc else [])  # fmt: skip
         t0 = time.perf_counter()
+        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         subprocess.run(argv, check=True, capture_output=True, cwd=ROOT)
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         wall = time.perf_counter() - t0
         s = json.loads((Path(d) / "run" / "summary.json").read_text())
-    return {"wall_s": wall, "loop_rtf": s["real_time_factor"], "command_rtf": duration / wall}
+    # CPU of the command and of every process it started (all waited for: the services too)
+    cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+    return {"wall_s": wall, "loop_rtf": s["real_time_factor"], "command_rtf": duration / wall,
+            "cpu_s": cpu}  # fmt: skip
 
 
 # -- 5. vector env -------------------------------------------------------------------------
@@ -271,9 +277,11 @@ def main() -> None:
         print(f"\n4. wakefield run demo --duration {dur:g} (whole command, wall clock)")
         for name, r in (("--inproc", a), ("services", b)):
             print(f"   {name:9s} wall {r['wall_s']:6.2f} s  loop real-time factor "
-                  f"{r['loop_rtf']:6.1f}  command {r['command_rtf']:5.1f}")  # fmt: skip
+                  f"{r['loop_rtf']:6.1f}  command {r['command_rtf']:5.1f}  CPU of all its "
+                  f"processes {r['cpu_s']:6.2f} s")  # fmt: skip
         print(f"   services / in-process real-time factor (loop): "
-              f"{b['loop_rtf'] / a['loop_rtf']:.2f}")  # fmt: skip
+              f"{b['loop_rtf'] / a['loop_rtf']:.2f}; CPU of the command "
+              f"{b['cpu_s'] / a['cpu_s']:.1f}x")  # fmt: skip
     if "5" not in args.skip:
         print("\n5. vector env (Waypoints-Moderate, 20 Hz control, dt 0.01): env-steps/s")
         print("      N  one world (vector_entry_point)  SyncVectorEnv of N envs  ratio")

@@ -134,6 +134,16 @@ def compare(label: str, hec, seconds: float) -> None:
             f"  {f_ms:>8.2f} ms/query   scipy cKDTree {b_pps:>11,.0f} points/s"
             f"   ratio {f_pps / b_pps:5.2f}"
         )
+    # the same number of points as the smallest batch, in the first quarter of the x range: what
+    # the scatter of a batch over the whole mesh costs in cache misses
+    n = BIG[0]
+    (x0, y0, _), (x1, y1, _) = b
+    pts = points_in(((x0, y0, 0.0), (x0 + 0.25 * (x1 - x0), y1, 0.0)), n, seed=n)
+    f_pps, f_ms, f_cpu = rate(hec.sample, pts, max(seconds, 0.3), cpu=True)
+    print(
+        f"{label + ', x in first quarter':<34} {n:>8} points  {f_pps:>11,.0f} points/s"
+        f" ({f_cpu:>11,.0f} per CPU s)  {f_ms:>8.2f} ms/query"
+    )
 
 
 def boat_points(n_boats: int, bounds, seed: int = 0) -> dict[str, np.ndarray]:

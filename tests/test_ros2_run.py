@@ -220,7 +220,13 @@ def run(tmp_path_factory):
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)  # the run stops its children (the gateway prints stats)
         try:
-            seen["run_output"] = proc.communicate(timeout=30)[0]
+            # each child gets 5 s to stop cleanly before the hub kills it (wakefield/run.py)
+            seen["run_output"] = proc.communicate(timeout=60)[0]
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            tail = proc.communicate()[0][-3000:]
+            logs = {p.name: p.read_text()[-1500:] for p in (out / "logs").glob("*.log")}
+            raise AssertionError(f"the run did not stop within 60 s of SIGINT:\n{tail}\n{logs}")
         finally:
             if proc.poll() is None:
                 proc.kill()

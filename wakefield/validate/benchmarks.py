@@ -56,6 +56,10 @@ def physics(ctx: Context) -> list[Result]:
         out.append(_info("services_rtf_ratio", "demo over Zenoh services / in-process: loop "
                          "real-time factor", s["services"]["loop_rtf"] / s["inproc"]["loop_rtf"],
                          "", ".2f"))  # fmt: skip
+        if "cpu_s" in s["services"]:
+            out.append(_info("services_cpu_ratio", "demo over Zenoh services / in-process: CPU "
+                             "of all the command's processes", s["services"]["cpu_s"]
+                             / s["inproc"]["cpu_s"], "", ".1f"))  # fmt: skip
         out.append(
             _info(
                 "inproc_command_rtf",

@@ -272,14 +272,16 @@ def _speed(run: dict[str, Any]) -> str:
         f"{g('fleet_1000_us')} with 1 000 in one world; `make_vec` with 64 episodes in one "
         f"world steps {g('vector_64_ratio')} times as many environments per second as "
         f"SyncVectorEnv; over Zenoh services the demo's loop runs at "
-        f"{g('services_rtf_ratio')} of its in-process real-time factor."
+        f"{g('services_rtf_ratio')} of its in-process real-time factor, its processes (the "
+        f"physics, three field services and the hub that routes between them, on 2 cores) "
+        f"using {g('services_cpu_ratio')} times the CPU of the in-process command."
     )
 
 
 SPEED_IDS = ("benchmarks.demo_us_per_step", "benchmarks.demo_rtf", "benchmarks.demo_pybullet_ratio",
              "benchmarks.fleet_1_us", "benchmarks.fleet_10_us", "benchmarks.fleet_100_us",
              "benchmarks.fleet_1000_us", "benchmarks.vector_64_ratio",
-             "benchmarks.services_rtf_ratio")  # fmt: skip
+             "benchmarks.services_rtf_ratio", "benchmarks.services_cpu_ratio")  # fmt: skip
 
 
 def _boats_table(kind: str) -> Callable[[dict[str, Any]], str]:
