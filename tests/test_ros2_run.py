@@ -226,7 +226,9 @@ def run(tmp_path_factory):
             proc.kill()
             tail = proc.communicate()[0][-3000:]
             logs = {p.name: p.read_text()[-1500:] for p in (out / "logs").glob("*.log")}
-            raise AssertionError(f"the run did not stop within 60 s of SIGINT:\n{tail}\n{logs}")
+            raise AssertionError(
+                f"the run did not stop within 60 s of SIGINT:\n{tail}\n{logs}"
+            ) from None
         finally:
             if proc.poll() is None:
                 proc.kill()
