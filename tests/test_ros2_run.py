@@ -113,6 +113,9 @@ def run(tmp_path_factory):
         [sys.executable, "-m", "wakefield", "run", str(scen), "--ros2", "--ros2-args", ros2_args,
          "--realtime", str(REALTIME), "--out", str(out), "--no-plots", "--no-progress"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO,
+        # SIGINT stops it, as from a terminal, whatever started this test (a background job
+        # inherits SIGINT ignored, and the run would not stop)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     seen: dict = {"out": out}
     ros, wk = Log(), Log()
@@ -220,14 +223,13 @@ def run(tmp_path_factory):
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)  # the run stops its children (the gateway prints stats)
         try:
-            # each child gets 5 s to stop cleanly before the hub kills it (wakefield/run.py)
-            seen["run_output"] = proc.communicate(timeout=60)[0]
+            seen["run_output"] = proc.communicate(timeout=30)[0]
         except subprocess.TimeoutExpired:
             proc.kill()
             tail = proc.communicate()[0][-3000:]
             logs = {p.name: p.read_text()[-1500:] for p in (out / "logs").glob("*.log")}
             raise AssertionError(
-                f"the run did not stop within 60 s of SIGINT:\n{tail}\n{logs}"
+                f"the run did not stop within 30 s of SIGINT:\n{tail}\n{logs}"
             ) from None
         finally:
             if proc.poll() is None:
