@@ -642,7 +642,9 @@ class World:
                 f"{kind} sample {key!r} has shape {a.shape}, expected ({n}, "
                 f"{', '.join(map(str, shape))}) at the points of field_points()"
             )
-        a = a[:n]
+        a = a[:n] if a.shape[0] != n else a
+        if np.isfinite(a).all():  # the usual case: one reduction
+            return a
         bad = ~np.isfinite(a)
         if bad.any():
             # a field answers NaN outside its data: calm there, counted and reported
