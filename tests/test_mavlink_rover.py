@@ -280,9 +280,10 @@ def test_timesync_and_system_time_are_simulation_time(rig):
     assert ts.tc1 / 1e9 == pytest.approx(t_ts, abs=1.0)
     assert st.time_boot_ms / 1e3 == pytest.approx(t_st, abs=1.0)
     assert gp.time_boot_ms / 1e3 == pytest.approx(t_gp, abs=1.0)
-    # UNIX time: the start of the run plus simulation time.
+    # UNIX time: the start of the run plus simulation time (time_boot_ms is whole milliseconds,
+    # time_unix_usec microseconds: they differ by less than 1 ms and 1 us)
     assert st.time_unix_usec / 1e6 == pytest.approx(rig.veh.unix_at_start + st.time_boot_ms / 1e3,
-                                                    abs=1e-3)  # fmt: skip
+                                                    abs=1.001e-3)  # fmt: skip
 
 
 def test_status_messages_battery_and_armable(rig):
@@ -436,6 +437,9 @@ def test_unit_seam_and_position_encoding():
     assert units.v_to_mv(15.2) == 15200 and units.v_to_mv(math.nan) == 65535
     assert units.a_to_ca(None) == -1 and units.a_to_ca(12.344) == 1234
     assert units.s_to_ms32(12.345) == 12345 and units.ms_to_cms(1e9) == 32767
+    # simulation step times are whole milliseconds, whatever their binary error (int(t * 1000)
+    # made 0.001 k into k - 1 for 874 of the first 200 000)
+    assert all(units.s_to_ms32(k * 0.001) == k for k in range(200_000))
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     gp = _decode(tm.global_position_int(mav, _state(), GEO))
     lat, lon, _ = GEO.to_geodetic(3.0, 4.0)

@@ -91,12 +91,14 @@ def percent(x: float | None) -> int:
 
 
 def s_to_ms32(t: float) -> int:
-    """Seconds -> uint32 milliseconds (time_boot_ms)."""
-    return int(max(0.0, float(t)) * 1000.0) & UINT32_MAX if finite(t) else 0
+    """Seconds -> uint32 milliseconds (time_boot_ms), whole milliseconds of the time rounded to
+    the microsecond (a step time such as 0.001 k is k ms, not k - 1 from its binary error)."""
+    return (s_to_us(t) // 1000) & UINT32_MAX
 
 
 def s_to_us(t: float) -> int:
-    return int(max(0.0, float(t)) * 1e6) if finite(t) else 0
+    """Seconds -> microseconds, to the nearest microsecond."""
+    return int(round(max(0.0, float(t)) * 1e6)) if finite(t) else 0
 
 
 def s_to_ns(t: float) -> int:
