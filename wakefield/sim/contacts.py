@@ -24,6 +24,7 @@ import pybullet as p
 
 from wakefield.config.scenario import Obstacle
 from wakefield.models.rigid_body import rpy_to_quat
+from wakefield.sim.kernel import _rot
 
 # A contact pair that is apart for this long ends its episode (merges the bounces of one impact).
 EPISODE_GAP_S = 0.05
@@ -387,14 +388,10 @@ def segments_meet_hulls(starts, ends, near, p_g, q, half, centre, margin):  # pr
     hi = np.empty((1, 3))
     s_b = np.empty((starts.shape[0], 3))
     e_b = np.empty((starts.shape[0], 3))
+    R = np.empty((3, 3))
+    c_w = np.empty(3)
     for j in near:
-        x, y, z, w = q[j, 0], q[j, 1], q[j, 2], q[j, 3]
-        R = np.array((
-            (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
-            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
-            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)),
-        ))  # fmt: skip
-        c_w = np.empty(3)
+        _rot(q[j], R)
         for a in range(3):
             c_w[a] = (
                 p_g[j, a] + R[a, 0] * centre[j, 0] + R[a, 1] * centre[j, 1] + R[a, 2] * centre[j, 2]

@@ -584,6 +584,15 @@ def step_boats(
     return n_steps
 
 
+@njit(cache=True)
+def _rot_arm(q, r_g, R, arm):  # pragma: no cover - compiled
+    """R (3, 3) of the quaternion ``q`` and the arm from the CG to the body origin, world frame:
+    ``arm = -R r_g``."""
+    _rot(q, R)
+    for j in range(3):
+        arm[j] = -(R[j, 0] * r_g[0] + R[j, 1] * r_g[1] + R[j, 2] * r_g[2])
+
+
 @njit(cache=True, error_model="numpy")
 def origin_kinematics(i, dt, p_g, q, lin, ang, lin_prev, ang_prev, r_g, out):
     """The body origin's kinematics of boat ``i`` for its sensors, into ``out`` (5, 3): world
@@ -591,10 +600,8 @@ def origin_kinematics(i, dt, p_g, q, lin, ang, lin_prev, ang_prev, r_g, out):
     (the last two from the velocity change over the last step, moved from the CG to the origin:
     a_o = a_cg + alpha x r + omega x (omega x r), r = -R r_g)."""
     R = np.empty((3, 3))
-    _rot(q[i], R)
     arm = np.empty(3)
-    for j in range(3):
-        arm[j] = -(R[j, 0] * r_g[i, 0] + R[j, 1] * r_g[i, 1] + R[j, 2] * r_g[i, 2])
+    _rot_arm(q[i], r_g[i], R, arm)
     w0, w1, w2 = ang[i, 0], ang[i, 1], ang[i, 2]
     c0, c1, c2 = _cross(w0, w1, w2, arm[0], arm[1], arm[2])
     al0 = (ang[i, 0] - ang_prev[i, 0]) / dt
@@ -691,11 +698,9 @@ def body_state(i, p_g, q, lin, ang, r_g):  # pragma: no cover - compiled
     (world, 0:3), roll, pitch, yaw (3:6, zyx, Fossen eq. 2.69), nu = (u, v, w, p, q, r) (body,
     6:12) and velocity (world, 12:15); the origin is at -R r_g from the CG."""
     R = np.empty((3, 3))
-    _rot(q[i], R)
-    out = np.empty(15)
     arm = np.empty(3)
-    for j in range(3):
-        arm[j] = -(R[j, 0] * r_g[i, 0] + R[j, 1] * r_g[i, 1] + R[j, 2] * r_g[i, 2])
+    _rot_arm(q[i], r_g[i], R, arm)
+    out = np.empty(15)
     c0, c1, c2 = _cross(ang[i, 0], ang[i, 1], ang[i, 2], arm[0], arm[1], arm[2])
     v = (lin[i, 0] + c0, lin[i, 1] + c1, lin[i, 2] + c2)
     for j in range(3):

@@ -642,20 +642,18 @@ class World:
                 f"{kind} sample {key!r} has shape {a.shape}, expected ({n}, "
                 f"{', '.join(map(str, shape))}) at the points of field_points()"
             )
-        a = a[:n] if a.shape[0] != n else a
+        a = a[:n]
         if np.isfinite(a).all():  # the usual case: one reduction
             return a
+        # a field answers NaN outside its data: calm there, counted and reported
         bad = ~np.isfinite(a)
-        if bad.any():
-            # a field answers NaN outside its data: calm there, counted and reported
-            rows = np.flatnonzero(bad.reshape(n, -1).any(axis=1))
-            self.nonfinite_samples[kind] = self.nonfinite_samples.get(kind, 0) + len(rows)
-            self._events.append({
-                "t": self.t, "type": "field_nonfinite", "field": kind, "key": key,
-                "points": int(len(rows)), "first_row": int(rows[0]),
-            })  # fmt: skip
-            a = np.where(bad, 0.0, a)
-        return a
+        rows = np.flatnonzero(bad.reshape(n, -1).any(axis=1))
+        self.nonfinite_samples[kind] = self.nonfinite_samples.get(kind, 0) + len(rows)
+        self._events.append({
+            "t": self.t, "type": "field_nonfinite", "field": kind, "key": key,
+            "points": int(len(rows)), "first_row": int(rows[0]),
+        })  # fmt: skip
+        return np.where(bad, 0.0, a)
 
     def field_rows(self) -> dict[str, list[np.ndarray]]:
         """Per field kind, the rows of each boat in the points of ``field_points()``."""
