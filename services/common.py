@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import faulthandler
 import logging
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -51,8 +53,13 @@ class StopFlag:
 
     def _cut_short(self, signum: int) -> None:
         time.sleep(self.grace)
-        log.warning("not stopped %.0f s after signal %d: exiting now", self.grace, signum)
+        log.warning(
+            "not stopped %.0f s after signal %d: exiting now; where each thread was:",
+            self.grace,
+            signum,
+        )
         logging.shutdown()
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)  # what held it up
         os._exit(128 + signum)
 
     def is_set(self) -> bool:

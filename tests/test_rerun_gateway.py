@@ -373,6 +373,42 @@ def test_logger_rejects_bad_rate_and_builds_a_mesh(tmp_path):
     assert sorted(set(tri.ravel().tolist())) == [0, 1, 2, 3, 4, 5]
 
 
+class _NoLogger:
+    def flush(self) -> None:
+        pass
+
+
+def _raise_timeout(*_: object) -> None:
+    raise TimeoutError("pump still blocked 10 s after a 0.05 s wait")
+
+
+def test_pump_returns_when_a_signal_handler_outlasts_its_wait(tmp_path):
+    """The stop signal lands while the gateway waits for a message; a handler slower than the
+    wait must not leave the logging loop blocked (it would then never see the stop)."""
+    import threading
+
+    (tmp_path / "s.yaml").write_text("name: x\n")
+    loaded = load_scenario(tmp_path / "s.yaml")
+    with open_session(zenoh_config(listen=[f"tcp/127.0.0.1:{_free_port()}"])) as session:
+        gw = service.Gateway(session, loaded, shapes={}, decimator=service.Decimator(10.0))
+        gw.logger = _NoLogger()  # type: ignore[assignment]
+        old = signal.signal(signal.SIGUSR1, lambda *_: time.sleep(0.2))  # slower than the wait
+        timer = threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGUSR1))
+        signal.signal(signal.SIGALRM, _raise_timeout)  # breaks a blocked wait: the test fails
+        signal.alarm(10)
+        try:
+            t0 = time.monotonic()
+            timer.start()
+            assert gw.pump(timeout=0.05) == 0
+            assert time.monotonic() - t0 < 5.0
+        finally:
+            signal.alarm(0)
+            timer.cancel()
+            signal.signal(signal.SIGUSR1, old)
+            signal.signal(signal.SIGALRM, signal.SIG_DFL)
+            gw.close()
+
+
 def test_open_recording_refuses_an_unknown_mode(tmp_path):
     (tmp_path / "s.yaml").write_text("name: x\n")
     with pytest.raises(ValueError, match="mode"):

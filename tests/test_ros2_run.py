@@ -194,18 +194,24 @@ def run(tmp_path_factory):
 
         # full thrust for 8 s of simulated time (about 9 time constants of the surge response)
         t0 = wk.get("state")[-1]["t"]
-        while wk.get("state")[-1]["t"] < t0 + 8.0:
+        sent = {"thrust": 0, "cmd_vel": 0}
+        while wk.get("state")[-1]["t"] < t0 + 8.0 or sent["thrust"] < 50:
             left.publish(data=1.0)
             right.publish(data=1.0)
+            sent["thrust"] += 1
             time.sleep(0.05)
             assert proc.poll() is None
         seen["odom_full_thrust"] = ros.get("/lutra/odom")[-1]
         # cmd_vel: turn to port on the spot (throttle 0, steering +0.5) for 4 s
         t1 = wk.get("state")[-1]["t"]
         v3 = ZenohSession.get_instance().store.types["geometry_msgs/msg/Vector3"]
-        while wk.get("state")[-1]["t"] < t1 + 4.0:
+        # at least 20 messages whatever the pace of the run (a loaded machine runs it slower or
+        # faster than real time)
+        while wk.get("state")[-1]["t"] < t1 + 4.0 or sent["cmd_vel"] < 20:
             twist.publish(linear=v3(x=0.0, y=0.0, z=0.0), angular=v3(x=0.0, y=0.0, z=0.5))
+            sent["cmd_vel"] += 1
             time.sleep(0.05)
+        seen["sent"] = sent
         seen["odom_turn"] = ros.get("/lutra/odom")[-1]
         time.sleep(1.6)  # > the gateway's 1 s command timeout: it sends neutral
         reply = list(peer.get(f"{pre}/ros2/stats", timeout=3))
@@ -381,8 +387,10 @@ def test_commands_drive_the_boat_and_bad_ones_are_counted(run):
     assert st["rejected_by_topic"]["/lutra/thrusters/left/thrust"] == {
         "bad_cdr": 1, "wrong_type": 1, "no_attachment": 1, "bad_attachment": 1, "not_finite": 1,
     }  # fmt: skip
-    assert st["received"]["/lutra/thrusters/left/thrust"] >= 50
-    assert st["received"]["/lutra/cmd_vel"] >= 20
+    # reliable transport on loopback: every command the client sent arrived and was passed on
+    # ("received" counts the accepted ones; the NaN sample is among the rejected)
+    assert st["received"]["/lutra/thrusters/left/thrust"] >= run["sent"]["thrust"] >= 50
+    assert st["received"]["/lutra/cmd_vel"] >= run["sent"]["cmd_vel"] >= 20
     assert st["received"]["timeout"] >= 1  # commands stopped: neutral was sent
     assert st["published"]["/lutra/odom"] >= 100 and st["bad_wakefield_messages"] == 0
     log = (run["out"] / "logs" / "ros2.log").read_text()

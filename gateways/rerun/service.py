@@ -225,7 +225,9 @@ class Gateway:
         self.logger: WorldLogger | None = None  # attached once the recording is open
         self.decimator = decimator
         self.keys = Keys(loaded.scenario.world)
-        self.q: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+        # queue.Queue, not SimpleQueue: CPython 3.11's SimpleQueue.get(timeout) waits forever when
+        # a signal handler runs past the deadline (the stop signal would then never be seen)
+        self.q: queue.Queue[tuple[str, Any]] = queue.Queue()
         self.field_period = field_period
         self.wave_period = wave_period
         self.field_half_size = field_half_size
