@@ -190,7 +190,8 @@ def test_modes_guided_target_and_rc_override(rig):
     gcs.mav.set_position_target_global_int_send(
         0, 1, 1, 6, 0b110111111000, int(lat * 1e7), int(lon * 1e7), 0, 0, 0, 0, 0, 0, 0, 0, 0
     )
-    gcs.idle(0.3)
+    gcs.idle(3.0, until=lambda: veh.ap.guided_target is not None
+             and abs(veh.ap.guided_target[1] - 30.0) < 0.02)  # fmt: skip
     assert veh.ap.guided_target == pytest.approx([20.0, 30.0], abs=0.02)
     # MAVProxy's "guided" command: a MISSION_ITEM_INT with current = 2.
     lat, lon, _ = GeoFrame(*ORIGIN).to_geodetic(-5.0, 7.0)
@@ -203,18 +204,18 @@ def test_modes_guided_target_and_rc_override(rig):
     # MANUAL with RC override: channel 3 = 2000 us is full ahead, channel 1 = 1900 us full right.
     assert gcs.set_mode("MANUAL") == M.MAV_RESULT_ACCEPTED
     gcs.mav.rc_channels_override_send(1, 1, 1500, 0, 2000, 0, 0, 0, 0, 0)
-    gcs.idle(0.3)
+    gcs.idle(3.0, until=lambda: boat.throttle == 1.0)  # commands reach the boat over Zenoh
     assert boat.throttle == 1.0 and boat.steering == 0.0
     gcs.mav.rc_channels_override_send(1, 1, 1900, 0, 1750, 0, 0, 0, 0, 0)
-    gcs.idle(0.5)
+    gcs.idle(3.0, until=lambda: boat.steering == -1.0 and boat.r < 0)
     assert boat.throttle == 0.5 and boat.steering == -1.0  # right turn: clockwise
     assert boat.r < 0
     # MANUAL_CONTROL, Rover convention: z 0..1000 (500 = stop), y +-1000 (+ = right).
     gcs.mav.manual_control_send(1, 0, -500, 1000, 0, 0)
-    gcs.idle(0.5)
+    gcs.idle(3.0, until=lambda: boat.steering == 0.5)
     assert boat.throttle == 1.0 and boat.steering == 0.5
     assert gcs.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0) == M.MAV_RESULT_ACCEPTED
-    gcs.idle(0.3)
+    gcs.idle(3.0, until=lambda: boat.throttle == 0.0)
     assert boat.throttle == 0.0 and boat.steering == 0.0  # disarmed: one stop command
 
 
@@ -269,7 +270,9 @@ def test_mission_upload_download_clear_and_progress(rig):
     assert reached == [1, 2, 3]
     # Mission end (MIS_DONE_BEHAVE 0): Rover stays in AUTO and stops; MISSION_CURRENT says done.
     mc = gcs.wait("MISSION_CURRENT", lambda m: m.mission_state == M.MISSION_STATE_COMPLETE)
-    assert mc is not None and veh.ap.mode == "AUTO" and boat.throttle == 0.0
+    assert mc is not None and veh.ap.mode == "AUTO"
+    gcs.idle(3.0, until=lambda: boat.throttle == 0.0)  # the stop command is on its way
+    assert boat.throttle == 0.0
     assert math.hypot(boat.x - 3.0, boat.y - 12.0) < 2.0 + 0.1 + 1.0  # + coasting
     # Set current, then clear.
     gcs.mav.mission_set_current_send(1, 1, 2)
@@ -301,7 +304,9 @@ def test_heartbeat_loss_failsafe_holds(rig):
     assert txt is not None and 2.0 <= time.monotonic() - gcs.last_beat < 3.5
     hb = gcs.wait("HEARTBEAT", lambda m: m.custom_mode == 4, timeout=2.0, beat=False)
     assert hb is not None and hb.system_status == M.MAV_STATE_CRITICAL
-    time.sleep(0.3)
+    end = time.monotonic() + 3.0  # no heartbeats meanwhile: the failsafe stays on
+    while boat.throttle != 0.0 and time.monotonic() < end:
+        time.sleep(0.05)
     assert boat.throttle == 0.0 and veh.ap.mode == "HOLD"
     # Heartbeats back: failsafe cleared; the boat stays in HOLD (Rover: STANDBY) until told.
     txt = gcs.wait("STATUSTEXT", lambda m: m.text == "GCS Failsafe Cleared", timeout=3.0)
