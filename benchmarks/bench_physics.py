@@ -225,6 +225,29 @@ def vector_env(n: int, steps: int, sync: bool) -> float:
     return n * steps / wall
 
 
+def sensor_calls(n: int = 2000) -> dict[str, float]:
+    """Wall us per ``measure`` call of the demo boat's own sensor models, at its state after 1 s
+    (the laser without its ray casting: every ray misses)."""
+    import timeit
+
+    sim = Simulation.from_scenario(load_scenario(ROOT / "scenarios" / "demo.yaml"))
+    sim.step(1000)
+    s = next(iter(sim.states().values()))
+    p, v, q, w = s.position, s.velocity_world, s.quaternion, s.nu[3:]
+    misses = lambda a, b: np.ones(len(a))  # noqa: E731
+    out = {}
+    for kind, sensor in sim.world._entries[0].sensors:  # noqa: SLF001 - the boat's own models
+        call = {
+            "gnss": lambda s=sensor: s.measure(1.0, p, v, q, w),
+            "imu": lambda s=sensor: s.measure(1.0, np.zeros(3), q, w, np.zeros(3)),
+            "laser": lambda s=sensor: s.measure(1.0, p, q, misses),
+        }[kind]
+        call()
+        out[kind] = min(timeit.repeat(call, number=n // 4, repeat=4)) / (n // 4) * 1e6
+    sim.close()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps (noisier figures)")
@@ -258,6 +281,10 @@ def main() -> None:
             print(f"   PythonVehicleSimulator Otter {ot:6.1f} us/step   ratio {ot / us:5.1f}x")
         else:
             print("   PythonVehicleSimulator: not found beside the checkout (skipped)")
+        calls = sensor_calls(int(4000 * q))
+        OUT["sensor_measure_us"] = calls
+        print("   sensor models, us per measure call (best of 4): " + ", ".join(
+            f"{k} {v:.0f}" for k, v in calls.items()))  # fmt: skip
     if "3" not in args.skip:
         print("\n3. fleets in one world (1 ms step, waves at 20 Hz, full thrust, no sensors)")
         print("   boats  us/boat-step  real-time factor  pybullet-stepped us/boat-step  ratio")

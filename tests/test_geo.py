@@ -32,6 +32,25 @@ def test_round_trip_within_5_km(origin: GeoOrigin) -> None:
     assert err.max() < 1e-4  # the issue asks < 1 cm; the ECEF route is exact to float precision
 
 
+@pytest.mark.parametrize("origin", [LAKE, GeoOrigin(lat_deg=89.9, lon_deg=-170.0, alt_m=5.0)])
+def test_proj_route_agrees_with_pymap3d(origin: GeoOrigin) -> None:
+    """ECEF -> geodetic through PROJ against pymap3d's closed form (You 2000), one point (a GNSS
+    fix) and arrays: the same to 1e-11 deg (1 um) and 1 um of height."""
+    import pymap3d
+
+    from wakefield.geo import WGS84
+
+    p = np.random.default_rng(1).uniform(-3000, 3000, (50, 3)) * (1, 1, 0.01)
+    ref = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], origin.lat_deg, origin.lon_deg,
+                               origin.alt_m, ell=WGS84, deg=True)  # fmt: skip
+    got = enu_to_geodetic(p[:, 0], p[:, 1], p[:, 2], origin)
+    one = [enu_to_geodetic(float(x), float(y), float(z), origin) for x, y, z in p[:3]]
+    for k, tol in ((0, 1e-11), (1, 1e-11), (2, 1e-6)):
+        np.testing.assert_allclose(got[k], ref[k], rtol=0, atol=tol)
+        np.testing.assert_allclose([float(o[k]) for o in one], ref[k][:3], rtol=0, atol=tol)
+    assert np.ndim(one[0][0]) == 0 and got[0].shape == (50,)
+
+
 def test_one_km_north_and_east() -> None:
     o = GeoOrigin(lat_deg=45.0, lon_deg=10.0)
     d = 1000.0

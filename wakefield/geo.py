@@ -2,10 +2,14 @@
 
 The world frame is East-North-Up on the plane tangent to the WGS84 ellipsoid at ``origin``
 (``wakefield.config.scenario.GeoOrigin``).  The conversions go through Earth-centred, Earth-fixed
-coordinates exactly (pymap3d, WGS84), so they have no small-area approximation error.
+coordinates exactly (pymap3d, WGS84), so they have no small-area approximation error.  ECEF ->
+geodetic goes through PROJ (pyproj): the same exact conversion, a few microseconds for one point
+where pymap3d's array code takes a few hundred (a GNSS fix is one point).
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 import pymap3d
@@ -15,13 +19,24 @@ from wakefield.config.scenario import GeoOrigin
 WGS84 = pymap3d.Ellipsoid.from_name("wgs84")
 
 
+@lru_cache(maxsize=1)
+def _ecef_to_geodetic():
+    """PROJ's WGS84 geocentric (EPSG:4978) -> geographic 3-D (EPSG:4979), (lon, lat, h) order."""
+    from pyproj import Transformer
+
+    return Transformer.from_crs("EPSG:4978", "EPSG:4979", always_xy=True)
+
+
 def enu_to_geodetic(
     x: float | np.ndarray, y: float | np.ndarray, z: float | np.ndarray, origin: GeoOrigin
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World (x east, y north, z up, m) -> (lat_deg, lon_deg, alt_m above the ellipsoid)."""
-    lat, lon, alt = pymap3d.enu2geodetic(
+    ex, ey, ez = pymap3d.enu2ecef(
         x, y, z, origin.lat_deg, origin.lon_deg, origin.alt_m, ell=WGS84, deg=True
     )
+    if np.ndim(ex) == 0:  # one point: plain floats are PROJ's fast path
+        ex, ey, ez = float(ex), float(ey), float(ez)
+    lon, lat, alt = _ecef_to_geodetic().transform(ex, ey, ez)
     return np.asarray(lat), np.asarray(lon), np.asarray(alt)
 
 
