@@ -127,3 +127,35 @@ def test_an_unstable_boat_stops_the_loop_with_its_name(tmp_path: Path) -> None:
         with pytest.raises(DivergenceError, match=r"'wobbly'.*linear velocity"):
             sim.step(500)
         assert sim.t < 1.0  # caught within a few field steps, not at the end
+
+
+def _imu_boat(rate_hz: float):
+    boat = load_boat(BOATS / "differential.yaml")
+    imu = boat.sensors.imu.model_copy(update={"rate_hz": rate_hz})
+    return boat.model_copy(update={"sensors": boat.sensors.model_copy(update={"imu": imu})})
+
+
+@pytest.mark.parametrize("rate_hz", [100.0, 30.0])
+def test_imu_samples_on_its_clock_whatever_the_steps_asked(rate_hz: float) -> None:
+    """The step kernel records the IMU's samples on its way (it does not stop for them): the
+    samples come at the sensor clock's times (the first step at or after k / rate) and are the
+    same whether the world is stepped 1 step or 700 steps at a time."""
+    reads = {}
+    for per_call in (1, 700):
+        with World(PhysicsConfig(dt=0.001), seed=3) as w:
+            w.add_boat("b", _imu_boat(rate_hz), StartPose(u=0.8, yaw_deg=30.0))
+            w.set_command("b", {"left": 1800, "right": 1650})  # turning: rates and accelerations
+            for _ in range(2100 // per_call):
+                w.step(per_call)
+            reads[per_call] = [r for b, name, r in w.pop_sensor_readings() if name == "imu"]
+    times = [r["t"] for r in reads[1]]
+    # the sensor clock: sample k is taken at the first step n >= 1 with n dt >= k / rate (the
+    # world samples after a step: the t = 0 sample comes after the first one)
+    expect = [max(1, math.ceil(k / rate_hz / 0.001 - 1e-6)) * 0.001 for k in range(len(times))]
+    assert len(times) == math.floor(2.1 * rate_hz) + 1
+    np.testing.assert_allclose(times, expect, atol=1e-12)
+    assert reads[1] == reads[700]
+    # a turning boat: the gyro sees the yaw rate (body z), the accelerometer about +g
+    last = reads[1][-1]
+    assert abs(last["gyro"][2]) > 0.05
+    assert last["accel"][2] == pytest.approx(9.81, abs=0.5)

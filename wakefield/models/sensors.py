@@ -231,6 +231,11 @@ class Imu:
         """The time of the next sample, s (the engine steps up to it, not past)."""
         return self._rate.next_due
 
+    @property
+    def period(self) -> float:
+        """Time between samples, s."""
+        return self._rate.period
+
     def measure(
         self,
         t: float,

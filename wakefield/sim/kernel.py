@@ -469,12 +469,18 @@ def step_boats(
     box_c, radius, group, margin, ob_kind, ob_pos, ob_cos, ob_sin, ob_half, pair_check, near,
     # out
     F_src, sub_vol, applied,
+    # recorded kinematics (R): after step rec_k[r], boat rec_i[r]'s body origin and attitude
+    rec_k, rec_i, rec_kin, rec_q,
 ):  # fmt: skip
     """Advance every free boat ``n_steps`` steps of ``dt`` from step ``k0``; for boats ``owned``
     by pybullet compute only the wrench to apply (``applied`` (N, 6): world force, world torque
     about the CG) and the actuator states.  With ``stop_if_near`` the loop stops before a step
     at which a free boat comes within reach of an obstacle or another boat.  Returns the steps
-    taken."""
+    taken.
+
+    ``rec_k`` (ascending) and ``rec_i`` ask for the body-origin kinematics of boat ``rec_i[r]``
+    once the world is at step ``rec_k[r]``: ``rec_kin[r]`` gets what ``origin_kinematics``
+    gives, ``rec_q[r]`` the quaternion (an IMU samples there without a return to Python)."""
     n = len(mass)
     R = np.empty((3, 3))
     v = np.empty(3)
@@ -483,6 +489,7 @@ def step_boats(
     tmp6 = np.empty(6)
     nu_dot = np.empty(6)
     rhs = np.empty(6)
+    rec_next = 0
     for step in range(n_steps):
         if stop_if_near:
             if proximity(p_g, q, lin, box_c, radius, group, dt, margin, 1.0, ob_kind, ob_pos,
@@ -581,6 +588,14 @@ def step_boats(
             nw = dw * qw - dx * x - dy * y - dz * z
             qn = math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
             q[i, 0], q[i, 1], q[i, 2], q[i, 3] = nx / qn, ny / qn, nz / qn, nw / qn
+        while rec_next < len(rec_k) and rec_k[rec_next] <= k + 1:
+            if rec_k[rec_next] == k + 1:
+                b = rec_i[rec_next]
+                origin_kinematics(b, dt, p_g, q, lin, ang, lin_prev, ang_prev, r_g,
+                                  rec_kin[rec_next])  # fmt: skip
+                for c in range(4):
+                    rec_q[rec_next, c] = q[b, c]
+            rec_next += 1
     return n_steps
 
 

@@ -190,7 +190,10 @@ class World:
         self._args_n = -1
         self._pair, self._pair_n = False, -1
         self._next_sensor_k = 1 << 62
+        self._next_unrecorded_k = 1 << 62  # the same, the IMUs left out (the kernel records)
         self._sensor_next: list[list] = []  # [next step, entry, kind, sensor] per sensor
+        self._no_records = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 5, 3)),
+                            np.zeros((0, 4)))  # fmt: skip
         self._battery_every = max(1, round(BATTERY_PERIOD / self.dt))
         self._kin = np.zeros((5, 3))  # scratch of kernel.origin_kinematics
         self._battery_k = 0  # step of the last battery update
@@ -777,9 +780,10 @@ class World:
             self._args_n = len(f)
         return self._args
 
-    def _kernel(self, n: int, stop_if_near: bool) -> int:
+    def _kernel(self, n: int, stop_if_near: bool, records: tuple | None = None) -> int:
         args = self._kernel_args()
-        return kernel.step_boats(n, self._k, *args[:5], stop_if_near, *args[5:])
+        rec = self._no_records if records is None else records
+        return kernel.step_boats(n, self._k, *args[:5], stop_if_near, *args[5:], *rec[:4])
 
     def _pair_check(self) -> bool:
         """Whether some episode has two boats that might touch (cached per boat count)."""
@@ -829,10 +833,14 @@ class World:
             self._hand_over(set())
         while self._k < end:
             next_battery = self._battery_k + self._battery_every
-            chunk = min(end, self._next_sensor_k, next_battery) - self._k
             if not self.space.body_of:
-                done = self._kernel(chunk, can_touch)
+                # the kernel records the IMUs' samples on its way: it stops for the others only
+                chunk = min(end, self._next_unrecorded_k, next_battery) - self._k
+                records = self._imu_records(self._k + chunk)
+                done = self._kernel(chunk, can_touch, records)
                 self._k += done
+                if records is not None:
+                    self._imu_samples(records, self._k)
                 if done < chunk:  # a boat came within reach of something
                     self._hand_over(set())
             else:
@@ -870,7 +878,64 @@ class World:
         self._sensor_next = [
             [self._sensor_step(s), e, kind, s] for e in self._entries for kind, s in e.sensors
         ]
-        self._next_sensor_k = min((x[0] for x in self._sensor_next), default=1 << 62)
+        self._next_times()
+
+    def _next_times(self) -> None:
+        nxt = self._sensor_next
+        self._next_sensor_k = min((x[0] for x in nxt), default=1 << 62)
+        self._next_unrecorded_k = min((x[0] for x in nxt if x[2] != "imu"), default=1 << 62)
+
+    def _imu_records(self, k_end: int) -> tuple | None:
+        """The IMU samples due at steps up to ``k_end``, for the kernel to record: (steps, boats,
+        kinematics out, quaternions out) in step order, with the sensor of each; None if none.
+        The steps follow each sensor's own clock (``_sensor_step`` applied sample after
+        sample)."""
+        if self._next_sensor_k > k_end:
+            return None
+        due: list[tuple[int, int, Any, Any]] = []
+        dt = self.dt
+        for item in self._sensor_next:
+            k, e, kind, s = item
+            if kind != "imu":
+                continue
+            period = s.period
+            while k <= k_end:
+                due.append((k, e.index, e, s))
+                T = (math.floor((k * dt + 1e-9) / period) + 1) * period  # as _Rate.due
+                k = max(k + 1, int(math.floor((T - 1e-9) / dt)))
+                while k * dt + 1e-9 < T:
+                    k += 1
+        if not due:
+            return None
+        due.sort(key=lambda d: d[0])
+        n = len(due)
+        return (
+            np.array([d[0] for d in due], dtype=np.int64),
+            np.array([d[1] for d in due], dtype=np.int64),
+            np.zeros((n, 5, 3)),
+            np.zeros((n, 4)),
+            [(d[2], d[3]) for d in due],
+        )
+
+    def _imu_samples(self, records: tuple, k_done: int) -> None:
+        """Measure the IMU samples the kernel recorded, up to the step it reached."""
+        ks, _, kin, quat, who = records
+        dt = self.dt
+        for r in range(len(ks)):
+            k = int(ks[r])
+            if k > k_done:
+                break  # the kernel stopped short: these are still due
+            e, s = who[r]
+            t = k * dt
+            if s.due(t):
+                _, _, w_b, a_o, alpha_b = kin[r].tolist()
+                reading = s.measure(t, a_o, quat[r].tolist(), w_b, alpha_b)
+                if reading is not None:
+                    self._readings.append((e.id, s.cfg.name, reading))
+        for item in self._sensor_next:
+            if item[2] == "imu" and item[0] <= k_done:
+                item[0] = self._sensor_step(item[3])
+        self._next_times()
 
     def _sensors(self) -> None:
         t, k = self.t, self._k
@@ -900,7 +965,7 @@ class World:
                 if r is not None:
                     self._readings.append((e.id, s.cfg.name, r))
             item[0] = self._sensor_step(s)
-        self._next_sensor_k = min((x[0] for x in self._sensor_next), default=1 << 62)
+        self._next_times()
 
     def _ray_fn(self, i: int, reach: float):
         """Rays of boat ``i``'s laser against the obstacles and the boats of its episode within
