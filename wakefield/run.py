@@ -307,7 +307,8 @@ class RunLogin:
 
 class Prober:
     """Asks each supervised service, in a thread of its own, whether it answers (field
-    services: ``info``; the physics: ``sim/status``), and keeps when each last did."""
+    services: ``info``; the physics: ``sim/status``), and keeps when each last did and the
+    simulated time the physics last gave (its status' ``t``)."""
 
     def __init__(self, session, keys: Keys, period: float = 0.5, timeout: float = 1.0) -> None:
         self.session = session
@@ -316,6 +317,7 @@ class Prober:
         self.timeout = timeout
         self.targets: dict[str, str] = {}  # service -> key it answers on
         self.last_ok: dict[str, float] = {}  # service -> monotonic time of its last answer
+        self.physics_t = 0.0  # s of simulated time, from the physics' last status
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="wakefield-prober", daemon=True)
@@ -338,10 +340,16 @@ class Prober:
                 targets = dict(self.targets)
             for name, key in targets.items():
                 try:
-                    ok = any(r.ok is not None for r in self.session.get(key, timeout=self.timeout))
+                    oks = [r.ok for r in self.session.get(key, timeout=self.timeout)
+                           if r.ok is not None]  # fmt: skip
                 except Exception:
-                    ok = False
-                if ok:
+                    oks = []
+                if oks and name == "physics":
+                    try:
+                        self.physics_t = float(decode_json(oks[0].payload.to_bytes())["t"])
+                    except Exception:  # an answer all the same: the physics is alive
+                        pass
+                if oks:
                     with self._lock:
                         if self.targets.get(name) == key:
                             self.last_ok[name] = time.monotonic()
@@ -468,59 +476,50 @@ def _start_and_supervise(
 
 def _supervise(session, keys, children, physics, prober, bar, sup, opts, duration) -> None:
     """Follow the run until the physics exits: restart dead or hung field services, end a
-    hung physics, keep the progress bar."""
-
-    def on_clock(sample):
-        try:
-            sup.clock_t = float(decode_json(sample.payload.to_bytes())["t"])
-        except Exception:
-            pass
-
-    sub = session.declare_subscriber(keys.clock, on_clock)
+    hung physics, keep the progress bar (from the physics' status, twice a second: the hub does
+    not take the clock the physics publishes at every field step)."""
     fields = [c for c in children if c.name in FIELD_KINDS]
     for c in fields:
         prober.watch(c.name, keys.field_info(c.name))
     prober.watch("physics", keys.control("status"))
-    try:
-        while True:
+    while True:
+        sup.clock_t = prober.physics_t
+        code = physics.poll()
+        for c in children:
+            if c is physics:
+                continue
+            why = None
+            if c.poll() is not None:
+                why = f"exited with code {c.poll()}"
+            elif c in fields and prober.silent_for(c.name) > opts.hang_timeout:
+                why = f"no answer for {prober.silent_for(c.name):.1f} s (hung)"
+            if why is None:
+                continue
+            if c not in fields:  # a gateway: not a pure function, the run cannot go on
+                raise ServiceError(
+                    f"service '{c.name}' {why} during the run (log {c.log_path}):\n{c.tail()}"
+                )
+            if len([r for r in sup.restarts if r["service"] == c.name]) >= opts.max_restarts:
+                raise ServiceError(
+                    f"service '{c.name}' {why} after {opts.max_restarts} restarts "
+                    f"(log {c.log_path}):\n{c.tail()}"
+                )
+            sup.restarts.append(
+                {"service": c.name, "reason": why, "t": sup.clock_t,
+                 "wall_s": round(time.monotonic(), 3), "old_pid": c.pid}
+            )  # fmt: skip
+            print(f"wakefield: {c.name} {why}: restarting it", file=sys.stderr, flush=True)
+            c.restart(why)
+            prober.watch(c.name, keys.field_info(c.name))
+        if code is None and prober.silent_for("physics") > opts.hang_timeout:
+            sup.physics_hung = True
+            physics.kill()
             code = physics.poll()
-            for c in children:
-                if c is physics:
-                    continue
-                why = None
-                if c.poll() is not None:
-                    why = f"exited with code {c.poll()}"
-                elif c in fields and prober.silent_for(c.name) > opts.hang_timeout:
-                    why = f"no answer for {prober.silent_for(c.name):.1f} s (hung)"
-                if why is None:
-                    continue
-                if c not in fields:  # a gateway: not a pure function, the run cannot go on
-                    raise ServiceError(
-                        f"service '{c.name}' {why} during the run (log {c.log_path}):\n{c.tail()}"
-                    )
-                if len([r for r in sup.restarts if r["service"] == c.name]) >= opts.max_restarts:
-                    raise ServiceError(
-                        f"service '{c.name}' {why} after {opts.max_restarts} restarts "
-                        f"(log {c.log_path}):\n{c.tail()}"
-                    )
-                sup.restarts.append(
-                    {"service": c.name, "reason": why, "t": sup.clock_t,
-                     "wall_s": round(time.monotonic(), 3), "old_pid": c.pid}
-                )  # fmt: skip
-                print(f"wakefield: {c.name} {why}: restarting it", file=sys.stderr, flush=True)
-                c.restart(why)
-                prober.watch(c.name, keys.field_info(c.name))
-            if code is None and prober.silent_for("physics") > opts.hang_timeout:
-                sup.physics_hung = True
-                physics.kill()
-                code = physics.poll()
-            bar.update(round(min(sup.clock_t, duration) - bar.n, 6))
-            if code is not None:
-                sup.physics_code = code
-                return
-            time.sleep(0.05)
-    finally:
-        sub.undeclare()
+        bar.update(round(min(sup.clock_t, duration) - bar.n, 6))
+        if code is not None:
+            sup.physics_code = code
+            return
+        time.sleep(0.05)
 
 
 def _finish_summary(loaded, out, children, sup, status, error, t_wall) -> dict:

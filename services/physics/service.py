@@ -487,7 +487,7 @@ class PhysicsService:
         )
         self.loop_wall = time.monotonic()
         self._sensors()
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and _listened(self.clock_pub):
             self.clock_pub.put(
                 encode_json({"t": self.sim.t, "step": self.sim.k, "paused": self.paused})
             )
