@@ -228,7 +228,9 @@ def test_other_sysids_are_ignored(rig):
         f"udpout:127.0.0.1:{veh.port}", source_system=42, source_component=1
     )
     other.mav.command_long_send(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
-    time.sleep(0.5)
+    end = time.monotonic() + 5.0
+    while veh.stats["denied"] < 1 and time.monotonic() < end:
+        time.sleep(0.05)
     assert not veh.ap.armed and veh.stats["denied"] >= 1
     other.close()
 

@@ -148,7 +148,9 @@ def test_px4_hil_lockstep(rig):
         assert yaw_ned == pytest.approx(math.pi / 2 - b.yaw, abs=0.03)  # <= one step old
     finally:
         px4.sock.close()
-    time.sleep(0.5)
+    end = time.monotonic() + 5.0  # the gateway sees the disconnect, then resumes over Zenoh
+    while physics.fake.paused and time.monotonic() < end:
+        time.sleep(0.05)
     assert not physics.fake.paused  # disconnect resumes the physics
 
 
