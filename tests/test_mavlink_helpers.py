@@ -93,6 +93,7 @@ class FakePhysics:
         self.steps = 0
         self.paused = False
         self.lock = threading.Lock()
+        self.run_lock = threading.Lock()  # held by a free-running step: a pause waits for it
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -115,8 +116,9 @@ class FakePhysics:
 
     def _run(self) -> None:
         while not self._stop.is_set():
-            if not self.paused:
-                self.advance(1)
+            with self.run_lock:
+                if not self.paused:
+                    self.advance(1)
             time.sleep(self.dt / self.speedup)
 
     def start(self) -> FakePhysics:
@@ -163,7 +165,8 @@ class ZenohFakePhysics:
         def h(query) -> None:
             f = self.fake
             if op == "pause":
-                f.paused = True
+                with f.run_lock:  # like the physics: paused between two steps, none after
+                    f.paused = True
             elif op == "resume":
                 f.paused = False
             elif op == "step":

@@ -139,10 +139,11 @@ class StateBox:
     def wait_newer(self, t: float | None, timeout: float, t_min: float | None = None):
         """The first state later than ``t`` (and at least ``t_min``), or the latest on timeout.
 
-        After a ``sim/step`` the physics service publishes the state of the start of the step
-        it took (states go out at the start of each publish tick), so the bridges wait for any
-        state newer than the one they sent, not for the reply's time: the autopilot sees the
-        boat one field step late.
+        After a ``sim/step`` the physics publishes the state after the step, at the time its
+        reply gives; states published before the physics paused may still be on their way and
+        arrive after it.  So the bridges wait for a state newer than the one they sent *and* at
+        least at the step's time (``t_min``): a late state from before the pause is never taken
+        for the step's result.
         """
         end = time.monotonic() + timeout
         with self.cond:
@@ -374,8 +375,8 @@ class Px4Bridge(_Bridge):
             if controls is None:
                 return
             self.publish(self.boat_id, self.mapping.command(controls, "norm"))
-            self.stepper.step(self.steps_per_frame)
-            s = self.box.wait_newer(s.t, 2.0) or s  # see _newer_after_step
+            t_step = self.stepper.step(self.steps_per_frame)
+            s = self.box.wait_newer(s.t, 2.0, t_min=t_step) or s  # see StateBox.wait_newer
             self.frames += 1
 
 
@@ -463,8 +464,8 @@ class ArduPilotJsonBridge(_Bridge):
                 if prev is None:
                     continue
                 self.publish(self.boat_id, self.mapping.command(pwm, "pwm"))
-                self.stepper.step(self.steps_per_frame)
-                s = self.box.wait_newer(prev.t, 2.0) or prev  # see StateBox.wait_newer
+                t_step = self.stepper.step(self.steps_per_frame)
+                s = self.box.wait_newer(prev.t, 2.0, t_min=t_step) or prev  # see wait_newer
                 self.last_frame, self.last_reply = count, self.reply(s)
                 self.sock.sendto(self.last_reply, addr)
                 self.frames += 1
