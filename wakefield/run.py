@@ -3,9 +3,10 @@
 By default every service the scenario needs runs as its own OS process (on loopback, no router
 to start, no Docker): one per field kind the scenario uses, the physics, and the gateways asked
 for.  This process is the hub they connect to as Zenoh clients (its session routes); it starts
-them, waits until each has declared
-its liveliness token, shows a progress bar from the clock, and stops every child on exit, on
-error and on Ctrl-C.  ``--inproc`` runs the same loop in this process without Zenoh.
+them (the physics beside the field services, which it waits for itself; with a gateway, once
+every service has declared its liveliness token, so that the gateway hears the first state),
+shows a progress bar from the physics' status, and stops every child on exit, on error and on
+Ctrl-C.  ``--inproc`` runs the same loop in this process without Zenoh.
 
 The hub also supervises the run (``docs/deploy.md``, "Fault tolerance"): a field service that
 dies or stops answering is killed and started again (a field is a pure function of points and
@@ -446,6 +447,20 @@ def _start_and_supervise(
                 extra = shlex.split(opts.ros2_args)
                 children.append(Child("ros2", [*base, "ros2", scen, *seed, *extra], env, log_dir))
                 services.append("ros2")
+            physics_argv = [*base, "physics", scen, *seed, "--out", str(out)]
+            physics_argv += ["--duration", str(sc.duration)]
+            physics_argv += ["--wait-timeout", str(opts.ready_timeout)]
+            paced = opts.mavlink or opts.ros2  # outside clients run on the wall clock
+            realtime = opts.realtime if opts.realtime else (1.0 if paced else None)
+            if realtime:
+                physics_argv += ["--realtime", str(realtime)]
+            physics = None
+            if not (opts.rerun or opts.mavlink or opts.ros2):
+                # fields only: the physics starts beside them (it waits for their tokens
+                # itself), so the two start-ups overlap; a gateway must hear the first state,
+                # so with one the physics starts once every service is ready
+                physics = Child("physics", physics_argv, env, log_dir)
+                children.append(physics)
             _wait_ready(session, keys, services, children, opts.ready_timeout)
             if opts.mavlink:  # the gateway's ports, from its log, on the console
                 for c in children:
@@ -453,16 +468,11 @@ def _start_and_supervise(
                         for line in c.tail(200).splitlines():
                             if line.startswith("mavlink: "):
                                 print(line, flush=True)
-            physics_argv = [*base, "physics", scen, *seed, "--out", str(out)]
-            physics_argv += ["--duration", str(sc.duration)]
-            paced = opts.mavlink or opts.ros2  # outside clients run on the wall clock
-            realtime = opts.realtime if opts.realtime else (1.0 if paced else None)
-            if realtime:
-                physics_argv += ["--realtime", str(realtime)]
 
             bar = progress_bar(sc.duration, sc.name, opts.progress)
-            physics = Child("physics", physics_argv, env, log_dir)
-            children.append(physics)
+            if physics is None:
+                physics = Child("physics", physics_argv, env, log_dir)
+                children.append(physics)
             _supervise(session, keys, children, physics, prober, bar, sup, opts, sc.duration)
         finally:
             prober.close()
