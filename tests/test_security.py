@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
+import zenoh
 
 from wakefield.codec import encode_arrays, encode_json
 from wakefield.config.scenario import load_scenario
@@ -176,7 +177,9 @@ def test_commands_are_bounded_and_refused_ones_counted(physics):
     ]  # fmt: skip
     before = svc.rejected
     for payload in junk:
-        client.put(cmd, payload)
+        # blocking: the default (drop) may lose a message under load (the 500 kB one travels
+        # in fragments), and the test counts what the physics refuses, not what Zenoh drops
+        client.put(cmd, payload, congestion_control=zenoh.CongestionControl.BLOCK)
     deadline = time.monotonic() + 5
     while svc.rejected - before < len(junk) and time.monotonic() < deadline:
         step(client)
