@@ -97,10 +97,18 @@ class _Rate:
         """The time of the next sample, s."""
         return self.k * self.period
 
+    def _k_after(self, t: float) -> int:
+        """The index of the sample that follows one taken at ``t`` (missed ones are skipped)."""
+        return int(math.floor((t + 1e-9) / self.period)) + 1
+
+    def due_after(self, t: float) -> float:
+        """The time of the sample that follows one taken at ``t``, s."""
+        return self._k_after(t) * self.period
+
     def due(self, t: float) -> bool:
         if t + 1e-9 >= self.k * self.period:
             # skip missed samples if the caller steps slower than the rate
-            self.k = int(math.floor((t + 1e-9) / self.period)) + 1
+            self.k = self._k_after(t)
             return True
         return False
 
@@ -231,10 +239,9 @@ class Imu:
         """The time of the next sample, s (the engine steps up to it, not past)."""
         return self._rate.next_due
 
-    @property
-    def period(self) -> float:
-        """Time between samples, s."""
-        return self._rate.period
+    def due_after(self, t: float) -> float:
+        """The time of the sample that follows one taken at ``t``, s."""
+        return self._rate.due_after(t)
 
     def measure(
         self,

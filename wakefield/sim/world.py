@@ -867,8 +867,11 @@ class World:
     def _sensor_step(self, s: Any) -> int:
         """The first step k (after now) with k dt + 1e-9 >= the sensor's next sample time (the
         sensor clock's own test, ``models/sensors.py``)."""
-        T = s.next_due
-        k = max(self._k + 1, int(math.floor((T - 1e-9) / self.dt)))
+        return self._first_step(s.next_due, self._k)
+
+    def _first_step(self, T: float, after: int) -> int:
+        """The first step k > ``after`` with k dt + 1e-9 >= ``T``."""
+        k = max(after + 1, int(math.floor((T - 1e-9) / self.dt)))
         while k * self.dt + 1e-9 < T:
             k += 1
         return k
@@ -888,23 +891,18 @@ class World:
     def _imu_records(self, k_end: int) -> tuple | None:
         """The IMU samples due at steps up to ``k_end``, for the kernel to record: (steps, boats,
         kinematics out, quaternions out) in step order, with the sensor of each; None if none.
-        The steps follow each sensor's own clock (``_sensor_step`` applied sample after
-        sample)."""
+        The steps follow each sensor's own clock (its ``due_after`` each sample, then
+        ``_first_step``, as ``_sensor_step`` does one sample at a time)."""
         if self._next_sensor_k > k_end:
             return None
         due: list[tuple[int, int, Any, Any]] = []
-        dt = self.dt
         for item in self._sensor_next:
             k, e, kind, s = item
             if kind != "imu":
                 continue
-            period = s.period
             while k <= k_end:
                 due.append((k, e.index, e, s))
-                T = (math.floor((k * dt + 1e-9) / period) + 1) * period  # as _Rate.due
-                k = max(k + 1, int(math.floor((T - 1e-9) / dt)))
-                while k * dt + 1e-9 < T:
-                    k += 1
+                k = self._first_step(s.due_after(k * self.dt), k)
         if not due:
             return None
         due.sort(key=lambda d: d[0])
