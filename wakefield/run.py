@@ -308,8 +308,7 @@ class RunLogin:
 
 class Prober:
     """Asks each supervised service, in a thread of its own, whether it answers (field
-    services: ``info``; the physics: ``sim/status``), and keeps when each last did and the
-    simulated time the physics last gave (its status' ``t``)."""
+    services: ``info``; the physics: ``sim/status``), and keeps when each last did and what."""
 
     def __init__(self, session, keys: Keys, period: float = 0.5, timeout: float = 1.0) -> None:
         self.session = session
@@ -318,7 +317,7 @@ class Prober:
         self.timeout = timeout
         self.targets: dict[str, str] = {}  # service -> key it answers on
         self.last_ok: dict[str, float] = {}  # service -> monotonic time of its last answer
-        self.physics_t = 0.0  # s of simulated time, from the physics' last status
+        self.last_reply: dict[str, bytes] = {}  # service -> its last answer
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="wakefield-prober", daemon=True)
@@ -328,6 +327,12 @@ class Prober:
         with self._lock:
             self.targets[name] = key
             self.last_ok.pop(name, None)  # hung only once it has answered (after a start)
+            self.last_reply.pop(name, None)
+
+    def reply(self, name: str) -> bytes | None:
+        """The service's last answer (None before its first)."""
+        with self._lock:
+            return self.last_reply.get(name)
 
     def silent_for(self, name: str) -> float:
         """Seconds since the service last answered (0 if it never has since its start)."""
@@ -345,15 +350,11 @@ class Prober:
                            if r.ok is not None]  # fmt: skip
                 except Exception:
                     oks = []
-                if oks and name == "physics":
-                    try:
-                        self.physics_t = float(decode_json(oks[0].payload.to_bytes())["t"])
-                    except Exception:  # an answer all the same: the physics is alive
-                        pass
                 if oks:
                     with self._lock:
                         if self.targets.get(name) == key:
                             self.last_ok[name] = time.monotonic()
+                            self.last_reply[name] = oks[0].payload.to_bytes()
 
     def close(self) -> None:
         self._stop.set()
@@ -484,6 +485,14 @@ def _start_and_supervise(
                 c.stop()
 
 
+def _status_t(reply: bytes | None, default: float) -> float:
+    """The simulated time in a ``sim/status`` answer (``default`` without one)."""
+    try:
+        return float(decode_json(reply)["t"]) if reply is not None else default
+    except Exception:  # an answer all the same: the physics is alive
+        return default
+
+
 def _supervise(session, keys, children, physics, prober, bar, sup, opts, duration) -> None:
     """Follow the run until the physics exits: restart dead or hung field services, end a
     hung physics, keep the progress bar (from the physics' status, twice a second: the hub does
@@ -493,7 +502,7 @@ def _supervise(session, keys, children, physics, prober, bar, sup, opts, duratio
         prober.watch(c.name, keys.field_info(c.name))
     prober.watch("physics", keys.control("status"))
     while True:
-        sup.clock_t = prober.physics_t
+        sup.clock_t = _status_t(prober.reply("physics"), sup.clock_t)
         code = physics.poll()
         for c in children:
             if c is physics:
