@@ -100,3 +100,44 @@ def test_sum_field_adds_velocities_and_ands_inside():
     np.testing.assert_allclose(s["velocity"], 2 * a["velocity"])
     np.testing.assert_array_equal(s["inside"], a["inside"])
     np.testing.assert_allclose(s["depth"], a["depth"])
+
+
+def test_run_children_link_directly_and_still_need_the_runs_login():
+    """``wakefield run``'s children are peers of its hub (a router): each hears of the others
+    from the hub and opens a direct link, so a query goes straight from one to the other; a
+    process without the run's login joins nothing."""
+    import time
+
+    import zenoh
+
+    from wakefield.run import RunLogin, child_env, free_port
+    from wakefield.transport import open_session, zenoh_config
+
+    login = RunLogin()
+    hub = f"tcp/127.0.0.1:{free_port()}"
+    env = child_env(hub, login.env)
+    try:
+        with open_session(zenoh_config(mode="router", listen=[hub], env=login.env)):
+            with open_session(zenoh_config(env=env)) as a, open_session(zenoh_config(env=env)) as b:
+                b.declare_queryable("t/direct", lambda q: q.reply(q.key_expr, b"ok"))
+                deadline = time.monotonic() + 10.0
+                while time.monotonic() < deadline:
+                    if b.info.zid() in a.info.peers_zid() and a.info.zid() in b.info.peers_zid():
+                        break
+                    time.sleep(0.05)
+                assert b.info.zid() in a.info.peers_zid(), "no direct link between the peers"
+                replies = [r.ok.payload.to_bytes() for r in a.get("t/direct", timeout=5.0) if r.ok]
+                assert replies == [b"ok"]
+                stranger = dict(env)
+                for k in ("WAKEFIELD_ZENOH_USER", "WAKEFIELD_ZENOH_PASSWORD"):
+                    stranger.pop(k)
+                conf = zenoh_config(env=stranger)
+                conf.insert_json5("connect/timeout_ms", "1000")
+                try:
+                    with zenoh.open(conf) as c:
+                        time.sleep(0.5)
+                        assert not list(c.get("t/direct", timeout=1.0))
+                except zenoh.ZError:
+                    pass  # refused outright: also fine
+    finally:
+        login.close()

@@ -2,7 +2,9 @@
 
 By default every service the scenario needs runs as its own OS process (on loopback, no router
 to start, no Docker): one per field kind the scenario uses, the physics, and the gateways asked
-for.  This process is the hub they connect to as Zenoh clients (its session routes); it starts
+for.  This process is the hub they connect to as Zenoh peers (its session is a router, which tells
+each peer of the others, so that a field query goes straight from the physics to the field
+service; docs/deploy.md); it starts
 them (the physics beside the field services, which it waits for itself; with a gateway, once
 every service has declared its liveliness token, so that the gateway hears the first state),
 shows a progress bar from the physics' status, and stops every child on exit, on error and on
@@ -243,11 +245,10 @@ def child_env(hub: str, login: dict[str, str] | None = None) -> dict[str, str]:
     for k in _LOGIN_VARS:
         env.pop(k, None)
     env["WAKEFIELD_ZENOH_CONNECT"] = hub
-    # clients of the hub, which routes: peers of one another with a login each would also
-    # open direct links between themselves, and those handshakes sometimes fail (a field
-    # service the physics never sees); through the router every process reaches every other
-    env["WAKEFIELD_ZENOH_MODE"] = "client"
-    env.pop("WAKEFIELD_ZENOH_LISTEN", None)
+    # peers: each opens a direct link to the others it hears of from the hub (gossip), so a
+    # field query goes straight from the physics to the field service, not through the hub
+    env["WAKEFIELD_ZENOH_MODE"] = "peer"
+    env["WAKEFIELD_ZENOH_LISTEN"] = "tcp/127.0.0.1:0"
     env.update(login or {})
     env.setdefault("RERUN_TELEMETRY_ENABLED", "false")
     env["PYTHONUNBUFFERED"] = "1"

@@ -143,6 +143,13 @@ def zenoh_config(
         multicast = False  # scouting by multicast reaches the whole network segment
     if multicast is not None:
         conf.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    if mode == "peer":
+        # of two peers that hear of each other, only one opens the link: two crossing
+        # handshakes, each with a login, can both fail
+        conf.insert_json5(
+            "scouting/gossip/autoconnect_strategy",
+            json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}),
+        )
     _apply_login(conf, env)
     ca = env.get("WAKEFIELD_ZENOH_TLS_CA")
     if ca:

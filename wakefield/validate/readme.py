@@ -273,7 +273,7 @@ def _speed(run: dict[str, Any]) -> str:
         f"world steps {g('vector_64_ratio')} times as many environments per second as "
         f"SyncVectorEnv; over Zenoh services the demo's loop runs at "
         f"{g('services_rtf_ratio')} of its in-process real-time factor, its processes (the "
-        f"physics, three field services and the hub that routes between them, on 2 cores) "
+        f"physics, three field services, linked directly, and the hub, on 2 cores) "
         f"using {g('services_cpu_ratio')} times the CPU of the in-process command."
     )
 
