@@ -236,7 +236,7 @@ def sensor_calls(n: int = 2000) -> dict[str, float]:
     p, v, q, w = s.position, s.velocity_world, s.quaternion, s.nu[3:]
     misses = lambda a, b: np.ones(len(a))  # noqa: E731
     out = {}
-    for kind, sensor in sim.world._entries[0].sensors:  # noqa: SLF001 - the boat's own models
+    for kind, sensor in sim.world.sensor_models(sim.boat_ids[0]):
         call = {
             "gnss": lambda s=sensor: s.measure(1.0, p, v, q, w),
             "imu": lambda s=sensor: s.measure(1.0, np.zeros(3), q, w, np.zeros(3)),

@@ -159,3 +159,15 @@ def test_imu_samples_on_its_clock_whatever_the_steps_asked(rate_hz: float) -> No
     last = reads[1][-1]
     assert abs(last["gyro"][2]) > 0.05
     assert last["accel"][2] == pytest.approx(9.81, abs=0.5)
+
+
+def test_sensor_models_are_the_boats_own_in_its_file_order() -> None:
+    boat = load_boat(BOATS / "differential.yaml")
+    declared = [k for k in ("gnss", "imu", "laser") if getattr(boat.sensors, k) is not None]
+    with World(PhysicsConfig(dt=0.002)) as w:
+        w.add_boat("a", boat, StartPose())
+        w.add_boat("b", boat.model_copy(update={"sensors": type(boat.sensors)()}), StartPose())
+        assert declared and [k for k, _ in w.sensor_models("a")] == declared
+        assert w.sensor_models("b") == []
+        with pytest.raises(ValueError, match="unknown boat"):
+            w.sensor_models("c")

@@ -178,6 +178,8 @@ class PhysicsService:
         self.requests: queue.Queue = queue.Queue(maxsize=MAX_PENDING_CONTROL)
         self.commands: dict[str, dict] = {}  # boat -> latest command (bounded by the boats)
         self._cmd_lock = threading.Lock()
+        self.rejected = 0  # commands, clock ticks and requests refused
+        self._rejected_lock = threading.Lock()
         self.fields: dict[str, Field] = {
             kind: RemoteField(
                 session, kind, keys=self.keys, lane="physics", timeout=field_timeout,
@@ -220,7 +222,6 @@ class PhysicsService:
                 session.declare_queryable(self.keys.control(op) + suffix, self._on_control(op))
             )
         self.recorder: RunRecorder | None = None
-        self.rejected = 0
         self.control_counts: dict[str, int] = {}
         self.field_events: list[dict] = []  # raised on the loop thread, flushed by it
         self.loop_wall = time.monotonic()  # when the loop last made progress
@@ -233,9 +234,12 @@ class PhysicsService:
 
     # -- Zenoh callbacks (zenoh threads): check, then enqueue --------------------------------
     def _refuse_cmd(self, where: Any, why: Any) -> None:
-        self.rejected += 1
-        if self.rejected % _LOG_EVERY == 1:  # a flood of junk must not fill the log
-            log.warning("command on %s refused (%d so far): %s", where, self.rejected, short(why))
+        # counted from the Zenoh callback threads and the loop's thread alike: under a lock
+        with self._rejected_lock:
+            self.rejected += 1
+            n = self.rejected
+        if n % _LOG_EVERY == 1:  # a flood of junk must not fill the log
+            log.warning("command on %s refused (%d so far): %s", where, n, short(why))
 
     def _on_cmd(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
@@ -290,8 +294,8 @@ class PhysicsService:
         try:
             self.master_t = max(self.master_t, float(decode_json(sample.payload.to_bytes())["t"]))
             self.master_seen.set()
-        except Exception:
-            self.rejected += 1
+        except Exception as exc:
+            self._refuse_cmd(short(sample.key_expr, 100), exc)
 
     def _on_control(self, op: str):
         def handler(query: zenoh.Query) -> None:

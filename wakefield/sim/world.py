@@ -24,7 +24,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -47,6 +47,22 @@ CONTACT_MARGIN = 0.1
 # Batteries are integrated (current drawn, charge, voltage -> thrust factor) at this period, s:
 # the pack's voltage changes over minutes; the sag follows a throttle change within a period.
 BATTERY_PERIOD = 0.1
+
+
+class ImuRecords(NamedTuple):
+    """IMU samples for ``kernel.step_boats`` to record on its way (``rec_*`` arguments): the
+    step and boat of each, and the kernel's outputs there."""
+
+    steps: np.ndarray  # (n,) physics step of each sample, ascending
+    boats: np.ndarray  # (n,) boat index
+    kinematics: np.ndarray  # (n, 5, 3) out: body-origin kinematics (kernel.origin_kinematics)
+    quaternions: np.ndarray  # (n, 4) out: attitude at the step
+    sensors: list  # (entry, Imu) of each sample
+
+    @classmethod
+    def empty(cls) -> ImuRecords:
+        z = np.zeros(0, np.int64)
+        return cls(z, z.copy(), np.zeros((0, 5, 3)), np.zeros((0, 4)), [])
 
 
 def check_divergence(st: WorldState, limits: Any) -> None:
@@ -192,8 +208,7 @@ class World:
         self._next_sensor_k = 1 << 62
         self._next_unrecorded_k = 1 << 62  # the same, the IMUs left out (the kernel records)
         self._sensor_next: list[list] = []  # [next step, entry, kind, sensor] per sensor
-        self._no_records = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 5, 3)),
-                            np.zeros((0, 4)))  # fmt: skip
+        self._no_records = ImuRecords.empty()
         self._battery_every = max(1, round(BATTERY_PERIOD / self.dt))
         self._kin = np.zeros((5, 3))  # scratch of kernel.origin_kinematics
         self._battery_k = 0  # step of the last battery update
@@ -381,6 +396,11 @@ class World:
     def model(self, boat_id: str) -> BoatModel:
         """The force model of a boat: its constants, mixer and actuator names (inspection)."""
         return self.fleet.models[self._i(boat_id)]
+
+    def sensor_models(self, boat_id: str) -> list[tuple[str, Any]]:
+        """A boat's sensor models as (kind, model) pairs: ``gnss``, ``imu``, ``laser`` (the
+        objects the world samples on their own clocks; for inspection and benchmarks)."""
+        return list(self._entries[self._i(boat_id)].sensors)
 
     # -- placing boats -----------------------------------------------------------------------
     def _nu(self, i: int) -> np.ndarray:
@@ -780,10 +800,13 @@ class World:
             self._args_n = len(f)
         return self._args
 
-    def _kernel(self, n: int, stop_if_near: bool, records: tuple | None = None) -> int:
+    def _kernel(self, n: int, stop_if_near: bool, records: ImuRecords | None = None) -> int:
         args = self._kernel_args()
         rec = self._no_records if records is None else records
-        return kernel.step_boats(n, self._k, *args[:5], stop_if_near, *args[5:], *rec[:4])
+        return kernel.step_boats(
+            n, self._k, *args[:5], stop_if_near, *args[5:], rec.steps, rec.boats, rec.kinematics,
+            rec.quaternions,
+        )  # fmt: skip
 
     def _pair_check(self) -> bool:
         """Whether some episode has two boats that might touch (cached per boat count)."""
@@ -888,9 +911,9 @@ class World:
         self._next_sensor_k = min((x[0] for x in nxt), default=1 << 62)
         self._next_unrecorded_k = min((x[0] for x in nxt if x[2] != "imu"), default=1 << 62)
 
-    def _imu_records(self, k_end: int) -> tuple | None:
-        """The IMU samples due at steps up to ``k_end``, for the kernel to record: (steps, boats,
-        kinematics out, quaternions out) in step order, with the sensor of each; None if none.
+    def _imu_records(self, k_end: int) -> ImuRecords | None:
+        """The IMU samples due at steps up to ``k_end``, for the kernel to record, in step
+        order; None if none.
         The steps follow each sensor's own clock (its ``due_after`` each sample, then
         ``_first_step``, as ``_sensor_step`` does one sample at a time)."""
         if self._next_sensor_k > k_end:
@@ -907,7 +930,7 @@ class World:
             return None
         due.sort(key=lambda d: d[0])
         n = len(due)
-        return (
+        return ImuRecords(
             np.array([d[0] for d in due], dtype=np.int64),
             np.array([d[1] for d in due], dtype=np.int64),
             np.zeros((n, 5, 3)),
@@ -915,9 +938,9 @@ class World:
             [(d[2], d[3]) for d in due],
         )
 
-    def _imu_samples(self, records: tuple, k_done: int) -> None:
+    def _imu_samples(self, records: ImuRecords, k_done: int) -> None:
         """Measure the IMU samples the kernel recorded, up to the step it reached."""
-        ks, _, kin, quat, who = records
+        ks, kin, quat, who = records.steps, records.kinematics, records.quaternions, records.sensors
         dt = self.dt
         for r in range(len(ks)):
             k = int(ks[r])
