@@ -151,3 +151,23 @@ def test_projected_grid_and_guards(tmp_path):
     assert np.isinf(s["depth"]).all() and s["inside"].all()
     # the masked node (x = 300, y = 200 at t = 600 s) is dry
     assert not f.sample(np.array([[300.0, 200.0, 0.0]]), 600.0)["inside"][0]
+
+
+def test_report_map_places_the_grid_around_the_scenario_origin(tmp_path):
+    """The report's current background is the field the run used: lat/lon data in metres
+    around the scenario's origin, not around (0, 0)."""
+    from wakefield.config.scenario import Scenario
+    from wakefield.report.plots import build_water
+
+    _write(tmp_path / "cur.nc")
+    spec = [{"type": "cf_grid", "files": "cur.nc"}]
+    sc = Scenario.model_validate(
+        {"name": "cf", "origin": ORIGIN.model_dump(), "fields": {"water": spec}}
+    )
+    background = build_water(sc, tmp_path, "s.yaml")
+    run = build_field("water", spec, _ctx(tmp_path))
+    p = np.array([[0.0, 0.0, -1.0], [300.0, -800.0, -2.0]])  # in the water near the origin
+    want = run.sample(p, 600.0)
+    assert want["inside"].all()
+    got = background.sample(p, 600.0)
+    np.testing.assert_array_equal(got["velocity"], want["velocity"])

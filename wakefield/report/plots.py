@@ -127,7 +127,11 @@ def build_water(scenario: Scenario | None, base_dir: Path, source: str) -> Field
     if scenario is None or not scenario.fields.get("water"):
         return None
     ctx = BuildContext(
-        base_dir=base_dir, seed=scenario.seed, source_file=source, key_prefix="fields.water"
+        base_dir=base_dir,
+        seed=scenario.seed,
+        source_file=source,
+        key_prefix="fields.water",
+        origin=scenario.origin,  # lat/lon data in metres around the run's own origin
     )
     try:
         return build_field("water", scenario.fields["water"], ctx)
