@@ -113,7 +113,7 @@ def kdtree_baseline(hec):
     tree = cKDTree(xy)
 
     def sample(pts: np.ndarray, t: float) -> np.ndarray:
-        k0, k1, w = hec._bracket(t)
+        k0, k1, w = hec.bracket(t)
         _, i = tree.query(pts[:, :2])
         return (1 - w) * vel[k0, i] + w * vel[k1, i]
 

@@ -361,7 +361,7 @@ def plot_file(
     if time_s is None:
         sp = [np.hypot(*g.velocity.T).max(axis=0) for g in field._grids]  # (nt,) per area
         time_s = float(plan.times_s[int(np.argmax(np.max(np.vstack(sp), axis=0)))])
-    k0, k1, w = field._bracket(time_s)  # interpolate the cell values at that time
+    k0, k1, w = field.bracket(time_s)  # interpolate the cell values at that time
     fig, ax = plt.subplots(figsize=(10, 8), dpi=100)
     vmax = field.max_speed()
     im = None

@@ -39,6 +39,7 @@ from scipy.spatial import Delaunay, QhullError
 from wakefield.fields.base import FieldInfo, check_points
 from wakefield.fields.guards import MAX_CURRENT_SPEED
 from wakefield.fields.mesh import SimplexLocator, layered_sample, node_records
+from wakefield.fields.output_times import OutputTimes
 from wakefield.fields.water.hecras import Area, Plan, guard_plan
 
 # m, deeper than any sea: node depth of areas without a bed (served as inf)
@@ -78,7 +79,7 @@ def mesh_neighbour_triangles(area: Area, simplices: np.ndarray) -> np.ndarray:
     return ok
 
 
-class HecRasField:
+class HecRasField(OutputTimes):
     """Water currents from a HEC-RAS plan placed in the world frame."""
 
     kind = "water"
@@ -198,24 +199,7 @@ class HecRasField:
         ok = np.abs(cross) > 0
         return P[ok], np.repeat(cells[ok, None], 3, axis=1)
 
-    # -- time ----------------------------------------------------------------------------------
-    def plan_time(self, t: float) -> float:
-        """Plan time (s since the first output) used at simulation time ``t``."""
-        tau = self.time_offset_s + self.speedup * float(t)
-        t0, t1 = self.times[0], self.times[-1]
-        if self.loop and t1 > t0:
-            return float(t0 + np.mod(tau - t0, t1 - t0))
-        return float(np.clip(tau, t0, t1))
-
-    def _bracket(self, t: float) -> tuple[int, int, float]:
-        tau = self.plan_time(t)
-        if self.times.size == 1:
-            return 0, 0, 0.0
-        k = int(np.clip(np.searchsorted(self.times, tau, side="right") - 1, 0, self.times.size - 2))
-        w = (tau - self.times[k]) / (self.times[k + 1] - self.times[k])
-        return k, k + 1, float(np.clip(w, 0.0, 1.0))
-
-    # -- sampling ------------------------------------------------------------------------------
+    # -- sampling (plan time and the outputs around it: OutputTimes) ------------------------
     def sample(self, points: np.ndarray, t: float) -> dict[str, np.ndarray]:
         pts = check_points(points)
         n = pts.shape[0]
@@ -225,7 +209,7 @@ class HecRasField:
         found = np.empty(n, dtype=bool)
         has_surface = self.z_surface is not None
         surface = np.empty(n if has_surface else 0)
-        k0, k1, w = self._bracket(t)
+        k0, k1, w = self.bracket(t)
         loc = self._locator
         layered_sample(
             pts,

@@ -56,6 +56,7 @@ from wakefield.errors import DataError
 from wakefield.fields.base import FieldInfo, check_points
 from wakefield.fields.guards import DEPTH_TOLERANCE, MAX_CURRENT_SPEED, GuardReport, flag
 from wakefield.fields.mesh import SimplexLocator, layered_sample, node_records
+from wakefield.fields.output_times import OutputTimes
 
 # m, deeper than any sea: node depth of a surface-only product (served as inf)
 UNKNOWN_DEPTH = 1e6
@@ -845,7 +846,7 @@ def _read_cf(
 # the field
 
 
-class OceanField:
+class OceanField(OutputTimes):
     """Water currents from an :class:`OceanData` (ROMS or CF grid), world frame.
 
     Space: linear on the two triangles of every grid cell (the cell's four nodes), vertically
@@ -886,21 +887,6 @@ class OceanField:
         self._lev_lo = np.ascontiguousarray(data.lev_lo, dtype=np.int64)
         self.sample(np.zeros((1, 3)), 0.0)  # compile (or load) the kernel while building
 
-    def plan_time(self, t: float) -> float:
-        tau = self.time_offset_s + self.speedup * float(t)
-        t0, t1 = self.times[0], self.times[-1]
-        if self.loop and t1 > t0:
-            return float(t0 + np.mod(tau - t0, t1 - t0))
-        return float(np.clip(tau, t0, t1))
-
-    def _bracket(self, t: float) -> tuple[int, int, float]:
-        tau = self.plan_time(t)
-        if self.times.size == 1:
-            return 0, 0, 0.0
-        k = int(np.clip(np.searchsorted(self.times, tau, side="right") - 1, 0, self.times.size - 2))
-        w = (tau - self.times[k]) / (self.times[k + 1] - self.times[k])
-        return k, k + 1, float(np.clip(w, 0.0, 1.0))
-
     def sample(self, points: np.ndarray, t: float) -> dict[str, np.ndarray]:
         pts = check_points(points)
         n = pts.shape[0]
@@ -908,7 +894,7 @@ class OceanField:
         depth = np.empty(n)
         inside = np.empty(n, dtype=bool)
         found = np.empty(n, dtype=bool)
-        k0, k1, w = self._bracket(t)
+        k0, k1, w = self.bracket(t)
         L = self._locator
         layered_sample(
             pts,
