@@ -138,9 +138,15 @@ def _cmd_run(ns: argparse.Namespace) -> int:
 
 def _warm_up_kernels() -> None:
     """Compile the physics kernels before any process needs them, saying so if it takes long
-    (the first run on a machine: numba compiles once, then every process loads its cache)."""
+    (the first run on a machine: numba compiles once, then every process loads its cache).
+    Skipped when the cache holds them already (``wakefield/kernel_cache.py``): each process
+    then loads what it uses, and the children start at once."""
     import threading
 
+    from wakefield.kernel_cache import kernels_cached, mark_cached
+
+    if kernels_cached():
+        return
     from wakefield.sim.world import warm_up
 
     done = threading.Event()
@@ -153,6 +159,7 @@ def _warm_up_kernels() -> None:
     threading.Thread(target=notice, daemon=True).start()
     try:
         warm_up()
+        mark_cached()
     finally:
         done.set()
 
