@@ -411,6 +411,34 @@ def test_oversized_queries_leave_a_field_service_s_memory_as_it_was(procs, tmp_p
     assert rss1 - rss0 < 50e6, (rss0 / 1e6, rss1 / 1e6)
 
 
+def test_a_physics_stopped_while_it_waits_for_its_fields_stops_at_once(procs, tmp_path):
+    """Ctrl-C or SIGTERM while the physics waits for field services that never come: it
+    leaves at once (it used to wait out its 20 s grace and be cut short)."""
+    from wakefield.run import free_port
+
+    scen = write_scenario(tmp_path, duration=4.0, world="nofields")
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("WAKEFIELD_ZENOH")}
+    p = procs.run("serve", "physics", str(scen), "--listen", ep, "--wait-timeout", "120", env=env)
+    port = int(ep.rsplit(":", 1)[1])
+
+    def listening() -> bool:  # the session is open: the stop flag is set up, the wait begun
+        try:
+            conns = psutil.Process(p.pid).net_connections(kind="tcp")
+        except psutil.NoSuchProcess:
+            return False
+        return any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in conns)
+
+    wait_for(listening, 60, "the physics' Zenoh session")
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    code = p.wait(timeout=30)
+    took = time.monotonic() - t0
+    assert code == 0, p.stderr.read()[-2000:]
+    assert took < 5.0, f"stopped after {took:.1f} s"
+
+
 # -- bad input -----------------------------------------------------------------------------------
 BAD = [
     ("start: {x: .nan}", "boats[0].start.x", "nan"),

@@ -89,17 +89,23 @@ def parse_shard(text: str | None) -> tuple[int, int]:
     return i, n
 
 
-def wait_for_tokens(session: zenoh.Session, keys: list[str], timeout: float) -> None:
-    """Block until a liveliness token exists on each key, or raise ``ServiceError``."""
+def wait_for_tokens(
+    session: zenoh.Session, keys: list[str], timeout: float, stop: StopFlag | None = None
+) -> bool:
+    """Block until a liveliness token exists on each key (True), the ``stop`` flag is set
+    (False: a stop asked during start-up is not kept waiting), or raise ``ServiceError``."""
     deadline = time.monotonic() + timeout
     missing = list(keys)
     while missing:
         missing = [k for k in missing if not list(session.liveliness().get(k, timeout=0.5))]
         if not missing:
-            return
+            return True
+        if stop is not None and stop.is_set():
+            return False
         if time.monotonic() > deadline:
             raise ServiceError(f"services not ready after {timeout} s: {missing}")
         time.sleep(0.05)
+    return True
 
 
 def _listened(pub: zenoh.Publisher) -> bool:
@@ -566,14 +572,21 @@ def main(
         prepare_recorder_dir(Path(out), overwrite=overwrite)
     with open_session(zenoh_config(**(zenoh_args or {}))) as session:
         needed = [keys.alive(k) for k in FIELD_KINDS if sc.fields.get(k)]
-        wait_for_tokens(session, needed, wait_timeout)
+        if not wait_for_tokens(session, needed, wait_timeout, stop):
+            log.info("stopped while waiting for the field services")
+            return 0
         svc = PhysicsService(
             session, loaded, shard=shard_ix, paused=paused, realtime=realtime,
             field_timeout=field_timeout, field_retry=field_retry, stop=stop,
         )  # fmt: skip
         for f in svc.fields.values():
             if isinstance(f, RemoteField):
-                f.wait_ready(wait_timeout)  # the info now: the summary never asks a dead service
+                try:
+                    f.wait_ready(wait_timeout)  # the info now: the summary never asks a dead one
+                except ServiceError:
+                    if stop.is_set():
+                        return 0
+                    raise
         if out:
             mode = (
                 "services" if shard_ix[1] == 1 else f"services-shard-{shard_ix[0]}-of-{shard_ix[1]}"

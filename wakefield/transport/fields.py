@@ -548,13 +548,14 @@ class RemoteField:
 
     def wait_ready(self, timeout: float = 10.0) -> FieldInfo:
         """Poll ``info`` until the queryable answers (a new declaration takes a moment to
-        reach this session), or raise ``ServiceError``."""
+        reach this session), or raise ``ServiceError`` (at once when ``should_stop``)."""
         deadline = time.monotonic() + timeout
         while True:
             try:
                 return self.info()
             except ServiceError:
-                if time.monotonic() > deadline:
+                stopping = self._should_stop is not None and self._should_stop()
+                if stopping or time.monotonic() > deadline:
                     raise
                 time.sleep(0.05)
 
