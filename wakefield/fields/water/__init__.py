@@ -25,9 +25,10 @@ from wakefield.fields.water.analytic import (
     UniformCurrent,
     VortexCurrent,
 )
-from wakefield.fields.water.hecras import TS_AREAS, read_plan
-from wakefield.fields.water.hecras_field import HecRasField
 from wakefield.fields.water.specs import SPECS
+
+# The HEC-RAS reader (h5py, scipy's triangulation) and the NetCDF one (xarray) are imported by
+# the functions that read such files: a scenario with analytic currents does not pay for them.
 
 __all__ = ["build", "describe_file", "grid_snapshot", "plot_file"]
 
@@ -44,6 +45,9 @@ def _existing(ctx: BuildContext, rel: str, key: str) -> Path:
 def _build_one(spec: Any, ctx: BuildContext, key: str) -> Field:
     t = spec.type
     if t == "hecras":
+        from wakefield.fields.water.hecras import read_plan
+        from wakefield.fields.water.hecras_field import HecRasField
+
         plan = read_plan(
             _existing(ctx, spec.file, f"{key}.file"),
             results_file=(
@@ -217,6 +221,8 @@ def _sibling_results(path: str | Path, results_file: str | Path | None) -> Path 
     try:
         import h5py
 
+        from wakefield.fields.water.hecras import TS_AREAS
+
         with h5py.File(p, "r") as h:
             own = TS_AREAS in h
     except OSError:
@@ -249,6 +255,9 @@ def describe_file(
         return ocean.describe_file(
             path, max_speed=max_speed, bad_data=bad_data, dry_depth=dry_depth
         )
+
+    from wakefield.fields.water.hecras import TS_AREAS, read_plan
+    from wakefield.fields.water.hecras_field import HecRasField
 
     results_file = _sibling_results(path, results_file)
     try:
@@ -354,6 +363,9 @@ def plot_file(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.tri import Triangulation
+
+    from wakefield.fields.water.hecras import read_plan
+    from wakefield.fields.water.hecras_field import HecRasField
 
     results_file = _sibling_results(path, results_file)
     plan = read_plan(path, results_file=results_file, areas=[area] if area else None)
