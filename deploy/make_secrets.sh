@@ -3,7 +3,7 @@
 # deploy/docker-compose.tls.yml read them from deploy/secrets/; docs/deploy.md, "Access control"):
 #
 #   <role>.password   one random password per login: physics water wind waves mavlink rerun
-#                     operator viewer shard-host (each service gets its own file, nothing else)
+#                     ros2 operator viewer shard-host (each service gets its own file, nothing else)
 #   logins.txt        user:password lines, the router's login dictionary (the router's alone)
 #   ca.pem, ca.key    a self-signed certificate authority (10 days) ...
 #   router.pem/.key   ... and the router's certificate it signs: DNS router, localhost, 127.0.0.1
@@ -16,7 +16,7 @@ set -euo pipefail
 umask 077
 
 dir=${1:-"$(cd "$(dirname "$0")" && pwd)/secrets"}
-roles="physics water wind waves mavlink rerun operator viewer shard-host"
+roles="physics water wind waves mavlink rerun ros2 operator viewer shard-host"
 days=${WAKEFIELD_CA_DAYS:-10}
 
 if ! command -v openssl >/dev/null 2>&1; then

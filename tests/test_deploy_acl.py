@@ -205,3 +205,46 @@ def test_fields_serve_physics_and_liveliness_passes_but_a_viewer_cannot_serve(ac
         fake.close()
         token.undeclare()
         srv.close()
+
+
+def test_the_ros2_gateway_commands_and_serves_its_stats_but_cannot_forge_or_serve_fields(
+    acl_router,
+):
+    """The ``ros2`` role: it reads states and sends commands the physics receives, answers its
+    own statistics to an operator; a state it forges and a field it serves never reach anyone."""
+    cmd, state = KEYS.boat_cmd("b1"), KEYS.boat_state("b1")
+    stats = f"{KEYS.prefix}/ros2/stats"
+    cmds, states = Inbox(), Inbox()
+    with (
+        open_session(login(acl_router, "physics")) as physics,
+        open_session(login(acl_router, "ros2")) as ros2,
+        open_session(login(acl_router, "operator")) as operator,
+        open_session(login(acl_router, "viewer")) as viewer,
+    ):
+        physics.declare_subscriber(KEYS.all_cmds, cmds)
+        ros2.declare_subscriber(KEYS.all_states, states)
+        assert _put_until_seen(physics, state, b'{"t":0.0}', states)  # it reads the states
+        assert _put_until_seen(ros2, cmd, b'{"v":1,"throttle":0.4}', cmds)  # and commands
+        q = ros2.declare_queryable(stats, lambda query: query.reply(query.key_expr, b'{"n":1}'))
+        fake = serve_field(ros2, type("W", (_Ramp,), {"kind": "wind"})(), keys=KEYS)
+        spy = Inbox()
+        viewer.declare_subscriber(KEYS.all_states, spy)
+        for _ in range(10):  # forged first; the physics' state after it proves it was dropped
+            ros2.put(state, b'{"t":99.0,"forged":true}')
+            time.sleep(0.05)
+        assert _put_until_seen(physics, state, b'{"t":0.05}', spy)
+        time.sleep(0.3)
+        assert [p for p in spy.payloads if b"forged" in p] == []
+        got: list[bytes] = []
+        for _ in range(20):
+            got = [r.ok.payload.to_bytes() for r in operator.get(stats, timeout=1.0) if r.ok]
+            if got:
+                break
+            time.sleep(0.1)
+        assert got == [b'{"n":1}']
+        pts = np.array([[1.0, 2.0, -1.0]])
+        with pytest.raises(ServiceError):
+            RemoteField(physics, "wind", keys=KEYS, timeout=1, lane="physics").sample(pts, 1.0)
+        assert fake.queries == 0
+        fake.close()
+        q.undeclare()

@@ -97,7 +97,7 @@ def test_router_image_speaks_the_same_zenoh_version_as_the_services():
     assert image == f"eclipse/zenoh:{md.version('eclipse-zenoh')}"
 
 
-ROLES = ("physics", "water", "wind", "waves", "mavlink", "rerun", "operator", "viewer")
+ROLES = ("physics", "water", "wind", "waves", "mavlink", "rerun", "ros2", "operator", "viewer")
 
 
 def test_every_acl_user_has_a_policy_and_commands_have_one_reader():
@@ -114,7 +114,7 @@ def test_every_acl_user_has_a_policy_and_commands_have_one_reader():
     for pol in ac["policies"]:
         for r in pol["rules"]:
             by_rule.setdefault(r, set()).update(pol["subjects"])
-    assert by_rule["cmd-put"] == {"operator", "mavlink"}
+    assert by_rule["cmd-put"] == {"operator", "mavlink", "ros2"}
     assert by_rule["cmd-sub"] == by_rule["cmd-recv"] == {"physics", "shard-host"}
     assert by_rule["fields-query-physics"] == {"physics", "shard-host"}
 
