@@ -96,6 +96,22 @@ def test_attachment_layout_against_the_sdk():
             rmw.Attachment.decode(bad)
 
 
+def test_gid_is_rmw_zenohs_xxh3_of_the_liveliness_token():
+    """rmw_zenoh: gid = XXH3-128 (seed 0) of the liveliness key expression, low 64 bits then
+    high 64, each little-endian.  XXH3-128 of an empty input is 0x99aa06d3014798d8_6001c324468d497f
+    (high, low: xxHash's published test value), so its GID is the low half's bytes reversed,
+    then the high half's."""
+    assert rmw.entity_gid("") == bytes.fromhex("7f498d4624c30160d8984701d306aa99")
+    token = (
+        "@ros2_lv/0/aac3178e146ba6f1fc6e6a4085e77f21/0/11/MP/%/%/wakefield/%lutra%odom/"
+        "nav_msgs::msg::dds_::Odometry_/RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2e"
+        "da2766dfec6e0/::,10:,:,:,,"
+    )
+    gid = rmw.entity_gid(token)
+    assert len(gid) == rmw.GID_SIZE == 16 and 128 < len(token) <= 240  # XXH3 mid-size path
+    assert gid != rmw.entity_gid(token[:-1])
+
+
 def test_names():
     assert rmw.check_name("/lutra/thrusters/left/thrust") == "/lutra/thrusters/left/thrust"
     for bad in ("lutra/odom", "/lutra/", "/a__b", "/1boat/odom", "/a-b"):
@@ -258,7 +274,9 @@ def test_gateway_in_process_joints_cmd_vel_and_timeout(zenoh_pair, tmp_path):
         f"  - {{id: air-1, boat: {boats / 'airboat.yaml'}}}\n"
         f"  - {{id: sail, boat: {boats / 'sailboat.yaml'}, start: {{x: 5}}}}\n"
     )
-    opts = service.options_from_kwargs(cmd_timeout=1.0, cmd_vel_speed=2.0)
+    # the timeout is wall-clock: 3 s, so that a loaded machine's pauses between two commands of
+    # this test do not set a boat to neutral before the part that checks the timeout
+    opts = service.options_from_kwargs(cmd_timeout=3.0, cmd_vel_speed=2.0)
     gw = service.Gateway(server, server, load_scenario(scen), opts).start()
     cmds: list = []
     sub = client.declare_subscriber(
@@ -296,7 +314,7 @@ def test_gateway_in_process_joints_cmd_vel_and_timeout(zenoh_pair, tmp_path):
         boat, cmd = send("/sail/cmd_vel", "geometry_msgs/msg/Twist",
                          tw(linear=v3(1.0, 0, 0), angular=v3(0, 0, 3.0)))  # fmt: skip
         assert (boat, cmd["throttle"], cmd["steering"]) == ("sail", 0.5, 1.0)
-        time.sleep(1.5)  # > cmd_timeout: both boats are set to neutral
+        time.sleep(3.5)  # > cmd_timeout: both boats are set to neutral
         neutral = {b: c for b, c in cmds[-2:]}
         assert neutral["sail"]["throttle"] == 0.0 and neutral["sail"]["steering"] == 0.0
         assert neutral["air-1"]["actuators"]["fan"] == 1500.0

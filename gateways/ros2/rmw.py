@@ -9,7 +9,7 @@ of the ROS 2 Jazzy release (rmw_zenoh_cpp 0.2.x); Kilted's rmw_zenoh speaks the 
   ``rosbags`` serialises it; the type hash (RIHS01, REP 2011) is ``rosbags``' too, computed from
   the ROS type descriptions of the chosen distribution.
 * Attachment of every sample: sequence number (int64 LE), source timestamp (ns since the UNIX
-  epoch, int64 LE), GID length (one byte, 16) and the 16-byte publisher GID.
+  epoch, int64 LE), GID length (one byte, 16) and the 16-byte publisher GID (``entity_gid``).
 * Liveliness tokens (``@ros2_lv/...``) for the node and for each publisher (``MP``) and
   subscription (``MS``), which ``ros2 node list`` / ``ros2 topic list`` read.
 * QoS: reliable, keep-last; a ``TRANSIENT_LOCAL`` publisher is a Zenoh advanced publisher with a
@@ -21,7 +21,6 @@ Humble's rmw_zenoh has no type hashes (``TypeHashNotSupported``) and is not spok
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 import logging
 import re
@@ -32,6 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import xxhash
 import zenoh
 from rosbags.typesys import Stores, get_typestore
 
@@ -186,9 +186,10 @@ def endpoint_token(
 
 
 def entity_gid(token: str) -> bytes:
-    """A 16-byte GID derived from the entity's liveliness key expression (rmw_zenoh hashes the
-    same string with XXH3-128; the design document fixes only the size, 16 bytes)."""
-    return hashlib.sha256(token.encode()).digest()[:GID_SIZE]
+    """The 16-byte GID of an entity, as rmw_zenoh derives it from the entity's liveliness key
+    expression: its XXH3-128 (seed 0), the low 64 bits then the high 64, each little-endian
+    (``liveliness_utils.cpp``, the ``Entity`` constructor)."""
+    return xxhash.xxh3_128_intdigest(token.encode()).to_bytes(GID_SIZE, "little")
 
 
 @dataclass(frozen=True)
