@@ -36,16 +36,23 @@ class BuildContext:
         return p if p.is_absolute() else (self.base_dir / p)
 
 
+def scenario_context(scenario: Any, kind: str, base_dir: Path, source_file: str) -> BuildContext:
+    """What the ``kind`` field of a scenario (``wakefield.config.scenario.Scenario``) is built
+    with: ``base_dir`` for relative paths, its seed and geodetic origin, and ``source_file``
+    for error messages."""
+    return BuildContext(
+        base_dir=base_dir,
+        seed=scenario.seed,
+        source_file=source_file,
+        key_prefix=f"fields.{kind}",
+        origin=scenario.origin,
+    )
+
+
 def scenario_field(loaded: Any, kind: str) -> Field:
     """The ``kind`` field of a loaded scenario (``wakefield.config.scenario.LoadedScenario``):
     its specs, its folder for relative paths, its seed, and its file for error messages."""
-    ctx = BuildContext(
-        base_dir=loaded.base_dir,
-        seed=loaded.scenario.seed,
-        source_file=str(loaded.path),
-        key_prefix=f"fields.{kind}",
-        origin=loaded.scenario.origin,
-    )
+    ctx = scenario_context(loaded.scenario, kind, loaded.base_dir, str(loaded.path))
     return build_field(kind, loaded.scenario.fields.get(kind), ctx)
 
 

@@ -36,7 +36,7 @@ from wakefield.config.loader import load_yaml, validate  # noqa: E402
 from wakefield.config.scenario import Scenario  # noqa: E402
 from wakefield.errors import ConfigError, DataError  # noqa: E402
 from wakefield.fields.base import Field  # noqa: E402
-from wakefield.fields.registry import BuildContext, build_field  # noqa: E402
+from wakefield.fields.registry import build_field, scenario_context  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -126,13 +126,7 @@ def build_water(scenario: Scenario | None, base_dir: Path, source: str) -> Field
     """The scenario's water field, or None when it has none or it cannot be built."""
     if scenario is None or not scenario.fields.get("water"):
         return None
-    ctx = BuildContext(
-        base_dir=base_dir,
-        seed=scenario.seed,
-        source_file=source,
-        key_prefix="fields.water",
-        origin=scenario.origin,  # lat/lon data in metres around the run's own origin
-    )
+    ctx = scenario_context(scenario, "water", base_dir, source)  # the run's origin, seed
     try:
         return build_field("water", scenario.fields["water"], ctx)
     except Exception as exc:  # a background is a convenience: the map is drawn without it
