@@ -4,11 +4,11 @@ By default every service the scenario needs runs as its own OS process (on loopb
 to start, no Docker): one per field kind the scenario uses, the physics, and the gateways asked
 for.  This process is the hub they connect to as Zenoh peers (its session is a router, which tells
 each peer of the others, so that a field query goes straight from the physics to the field
-service; docs/deploy.md); it starts
-them (the physics beside the field services, which it waits for itself; with a gateway, once
-every service has declared its liveliness token, so that the gateway hears the first state),
-shows a progress bar from the physics' status, and stops every child on exit, on error and on
-Ctrl-C.  ``--inproc`` runs the same loop in this process without Zenoh.
+service; docs/deploy.md).  It starts them (the physics beside the field services, which it
+waits for itself; with a gateway, once every service has declared its liveliness token, so that
+the gateway hears the first state), shows a progress bar from the physics' status, and stops
+every child on exit, on error and on Ctrl-C.  ``--inproc`` runs the same loop in this process
+without Zenoh.
 
 The hub also supervises the run (``docs/deploy.md``, "Fault tolerance"): a field service that
 dies or stops answering is killed and started again (a field is a pure function of points and

@@ -913,9 +913,8 @@ class World:
 
     def _imu_records(self, k_end: int) -> ImuRecords | None:
         """The IMU samples due at steps up to ``k_end``, for the kernel to record, in step
-        order; None if none.
-        The steps follow each sensor's own clock (its ``due_after`` each sample, then
-        ``_first_step``, as ``_sensor_step`` does one sample at a time)."""
+        order; None if none.  The steps follow each sensor's own clock (its ``due_after`` each
+        sample, then ``_first_step``, as ``_sensor_step`` does one sample at a time)."""
         if self._next_sensor_k > k_end:
             return None
         due: list[tuple[int, int, Any, Any]] = []
