@@ -280,7 +280,10 @@ def test_every_field_is_the_published_wakefield_value(run):
         assert [v.x, v.y, v.z] == pytest.approx(s["position"], abs=1e-9)
         assert [q.x, q.y, q.z, q.w] == pytest.approx(s["quaternion"], abs=1e-12)
     clocks = {stamp_ns(c["t"]) for c in wk.get("clock")}
-    ros_clock = [ns_of(c.clock) for c in ros.get("/clock") if ns_of(c.clock) >= min(clocks)]
+    # within the span the test's own clock subscriber was listening (it is undeclared before
+    # the ROS subscribers close, which may still hear a tick or two after it)
+    ros_clock = [ns_of(c.clock) for c in ros.get("/clock")
+                 if min(clocks) <= ns_of(c.clock) <= max(clocks)]  # fmt: skip
     assert len(ros_clock) >= 100 and set(ros_clock) <= clocks
     cfg = load_boat(BOAT).sensors
     fixes = {stamp_ns(r["t"]): r for r in wk.get(cfg.gnss.name)}
